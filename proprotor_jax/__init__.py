@@ -1,0 +1,59 @@
+"""proprotor_jax: differentiable low-noise proprotor design in JAX.
+
+Importing the package enables float64 in JAX (``jax_enable_x64``): every model here is
+written and verified in double precision.
+"""
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+from . import constraints, spline  # noqa: E402
+from .airfoil import Polar, naca0012  # noqa: E402
+from .atmosphere import Atmosphere  # noqa: E402
+from .geometry import (  # noqa: E402
+    Design,
+    Rotor,
+    baseline_design,
+    omega_to_rpm,
+    rotor_from_design,
+    rpm_to_omega,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Atmosphere",
+    "Polar",
+    "naca0012",
+    "Design",
+    "Rotor",
+    "baseline_design",
+    "rotor_from_design",
+    "rpm_to_omega",
+    "omega_to_rpm",
+    "constraints",
+    "spline",
+]
+
+
+def __getattr__(name):
+    # Submodules with heavier imports load on first use (pj.bemt, pj.acoustics, pj.uvlm, ...)
+    import importlib
+
+    lazy = {
+        "bemt": ".bemt",
+        "acoustics": ".acoustics",
+        "uvlm": ".uvlm",
+    }
+    if name in lazy:
+        return importlib.import_module(lazy[name], __name__)
+    if name in ("DesignProblem",):
+        from .problem import DesignProblem
+
+        return DesignProblem
+    if name == "optimize":
+        from .optimize import optimize
+
+        return optimize
+    raise AttributeError(f"module 'proprotor_jax' has no attribute {name!r}")

@@ -1,0 +1,254 @@
+"""Section polars: lift and drag coefficients versus angle of attack and Reynolds number.
+
+A :class:`Polar` holds tabulated cl(alpha, Re) and cd(alpha, Re). Lookup is
+
+* in angle of attack: Akima's piecewise cubic per Reynolds row (C1, reproduces
+  ``scipy.interpolate.Akima1DInterpolator`` and CCBlade.jl's ``AlphaAF``); outside the
+  tabulated alpha range the end polynomials extrapolate, so tabulate +-180 deg (the default
+  NACA 0012 is) for rotors that may reach deep stall;
+* in Reynolds number: PCHIP across the rows in log10(Re) (C1, no overshoot between rows).
+  Outside the tabulated Re range the value is **clamped** to the nearest row (the derivative
+  with respect to Re is zero there): extrapolating polar data in Re is not trustworthy.
+
+Angles are radians inside the package; ``from_file`` and ``from_csv`` convert.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import os
+from importlib import resources
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+from .spline import akima_slopes, evaluate_piecewise_cubic, hermite_coefficients, pchip_slopes
+
+
+class Polar(eqx.Module):
+    """Tabulated section polar.
+
+    Args:
+        alpha: (n_alpha,) angles of attack [rad], strictly increasing, n_alpha >= 2.
+        cl, cd: (n_alpha,) for a single Reynolds number, or (n_re, n_alpha) with ``reynolds``.
+        reynolds: None, or (n_re,) strictly increasing positive Reynolds numbers of the rows.
+        name: a label for plots and reports.
+
+    Call as ``cl, cd = polar(alpha, reynolds)``; ``alpha`` [rad] and ``reynolds`` broadcast.
+    """
+
+    alpha: jnp.ndarray
+    cl_table: jnp.ndarray  # (n_re, n_alpha)
+    cd_table: jnp.ndarray  # (n_re, n_alpha)
+    log10_reynolds: jnp.ndarray  # (n_re,)
+    cl_coefficients: jnp.ndarray  # (n_alpha - 1, 4, n_re): Akima cubic per interval and row
+    cd_coefficients: jnp.ndarray
+    cl_max: jnp.ndarray  # (n_re,) maximum cl for |alpha| <= 30 deg, per row
+    name: str = eqx.field(static=True)
+
+    def __init__(self, alpha, cl, cd, reynolds=None, name: str = "polar"):
+        alpha_np = _as_float_array(alpha, "alpha")
+        cl_np = _as_float_array(cl, "cl")
+        cd_np = _as_float_array(cd, "cd")
+        if alpha_np.ndim != 1 or alpha_np.size < 2:
+            raise ValueError(f"alpha must be 1-D with at least 2 entries, got shape {alpha_np.shape}")
+        if not np.all(np.diff(alpha_np) > 0):
+            raise ValueError("alpha must be strictly increasing")
+        if reynolds is None:
+            if cl_np.shape != alpha_np.shape or cd_np.shape != alpha_np.shape:
+                raise ValueError(
+                    f"cl and cd must have the shape of alpha {alpha_np.shape} when reynolds is None, "
+                    f"got {cl_np.shape} and {cd_np.shape}"
+                )
+            cl_np, cd_np = cl_np[None], cd_np[None]
+            re_np = np.array([1.0])
+        else:
+            re_np = _as_float_array(reynolds, "reynolds").reshape(-1)
+            if not np.all(re_np > 0):
+                raise ValueError(f"reynolds must be > 0, got {re_np}")
+            if not np.all(np.diff(re_np) > 0):
+                raise ValueError("reynolds must be strictly increasing")
+            want = (re_np.size, alpha_np.size)
+            if cl_np.shape != want or cd_np.shape != want:
+                raise ValueError(
+                    f"cl and cd must have shape (n_re, n_alpha) = {want}, got {cl_np.shape} and {cd_np.shape}"
+                )
+        self.alpha = jnp.asarray(alpha_np)
+        self.cl_table = jnp.asarray(cl_np)
+        self.cd_table = jnp.asarray(cd_np)
+        self.log10_reynolds = jnp.asarray(np.log10(re_np))
+        self.cl_coefficients = _akima_rows(self.alpha, self.cl_table)
+        self.cd_coefficients = _akima_rows(self.alpha, self.cd_table)
+        window = np.abs(alpha_np) <= np.deg2rad(30.0)
+        if not np.any(window):
+            window = np.ones_like(alpha_np, dtype=bool)
+        self.cl_max = jnp.asarray(np.max(cl_np[:, window], axis=1))
+        self.name = name
+
+    @property
+    def num_reynolds(self) -> int:
+        return int(self.log10_reynolds.shape[0])
+
+    def __call__(self, alpha, reynolds=None):
+        """Lift and drag coefficients at ``alpha`` [rad] and ``reynolds`` (broadcast).
+
+        ``reynolds`` may be omitted for a single-row polar. Returns (cl, cd), each of the
+        broadcast shape.
+        """
+        alpha = jnp.asarray(alpha, dtype=jnp.float64)
+        cl_rows = evaluate_piecewise_cubic(self.alpha, self.cl_coefficients, alpha)
+        cd_rows = evaluate_piecewise_cubic(self.alpha, self.cd_coefficients, alpha)
+        if self.num_reynolds == 1:
+            return cl_rows[..., 0], cd_rows[..., 0]
+        if reynolds is None:
+            raise ValueError("reynolds is required for a Reynolds-dependent polar")
+        log_re = jnp.log10(jnp.maximum(jnp.asarray(reynolds, dtype=jnp.float64), 1.0))
+        shape = jnp.broadcast_shapes(alpha.shape, log_re.shape)
+        log_re = jnp.broadcast_to(log_re, shape)
+        cl_rows = jnp.broadcast_to(cl_rows, shape + cl_rows.shape[-1:])
+        cd_rows = jnp.broadcast_to(cd_rows, shape + cd_rows.shape[-1:])
+        return (
+            _pchip_across_rows(self.log10_reynolds, cl_rows, log_re),
+            _pchip_across_rows(self.log10_reynolds, cd_rows, log_re),
+        )
+
+    def max_lift(self, reynolds=None):
+        """Maximum cl in |alpha| <= 30 deg at ``reynolds`` (same Re rule as the lookup)."""
+        if self.num_reynolds == 1:
+            return self.cl_max[0] * jnp.ones_like(jnp.asarray(reynolds if reynolds is not None else 0.0))
+        log_re = jnp.log10(jnp.maximum(jnp.asarray(reynolds, dtype=jnp.float64), 1.0))
+        rows = jnp.broadcast_to(self.cl_max, log_re.shape + self.cl_max.shape)
+        return _pchip_across_rows(self.log10_reynolds, rows, log_re)
+
+    # ---- constructors from files ------------------------------------------------------
+    @classmethod
+    def from_file(cls, path, angle_unit: str = "deg", name: str | None = None) -> "Polar":
+        """Read a CCBlade-format polar file.
+
+        Format: line 1 free text, line 2 Reynolds number, line 3 Mach number, then rows
+        ``alpha cl cd [cm ...]`` (extra columns ignored). ``angle_unit`` is "deg" or "rad".
+        The Re and Mach header values are informative only (single-Re table).
+        """
+        if angle_unit not in ("deg", "rad"):
+            raise ValueError(f"angle_unit must be 'deg' or 'rad', got {angle_unit!r}")
+        path = os.fspath(path)
+        if not os.path.isfile(path):
+            raise ValueError(f"path: no polar file at {path!r}")
+        with open(path) as fh:
+            lines = fh.read().splitlines()
+        if len(lines) < 5:
+            raise ValueError(f"path: {path!r} is too short to be a CCBlade polar file")
+        try:
+            float(lines[1].split()[0])
+            float(lines[2].split()[0])
+        except (ValueError, IndexError) as exc:
+            raise ValueError(
+                f"path: {path!r} does not parse as a CCBlade polar (lines 2 and 3 must be Re and Mach)"
+            ) from exc
+        rows = []
+        for k, line in enumerate(lines[3:], start=4):
+            parts = line.split()
+            if not parts:
+                continue
+            try:
+                rows.append([float(v) for v in parts[:3]])
+            except ValueError as exc:
+                raise ValueError(f"path: {path!r} line {k} does not parse: {line!r}") from exc
+            if len(rows[-1]) < 3:
+                raise ValueError(f"path: {path!r} line {k} needs alpha, cl, cd: {line!r}")
+        data = np.asarray(rows)
+        alpha = np.deg2rad(data[:, 0]) if angle_unit == "deg" else data[:, 0]
+        return cls(alpha, data[:, 1], data[:, 2], name=name or os.path.basename(path))
+
+    @classmethod
+    def from_csv(cls, path, name: str | None = None) -> "Polar":
+        """Read a long-format CSV with columns ``alpha_deg, Re, CL, CD`` (others ignored).
+
+        Lines starting with '#' are comments. Every Re must have the same alpha grid.
+        """
+        path = os.fspath(path)
+        if not os.path.isfile(path):
+            raise ValueError(f"path: no polar file at {path!r}")
+        with open(path) as fh:
+            return cls._from_csv_lines(fh.read().splitlines(), name or os.path.basename(path), path)
+
+    @classmethod
+    def _from_csv_lines(cls, lines, name, where) -> "Polar":
+        body = [ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
+        reader = csv.DictReader(body)
+        need = {"alpha_deg", "Re", "CL", "CD"}
+        if reader.fieldnames is None or not need.issubset(reader.fieldnames):
+            raise ValueError(f"path: {where!r} must have columns {sorted(need)}, got {reader.fieldnames}")
+        try:
+            rows = [(float(r["alpha_deg"]), float(r["Re"]), float(r["CL"]), float(r["CD"])) for r in reader]
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"path: {where!r} has a non-numeric entry") from exc
+        data = np.asarray(rows)
+        res = np.unique(data[:, 1])
+        alphas = np.unique(data[:, 0])
+        cl = np.full((res.size, alphas.size), np.nan)
+        cd = np.full_like(cl, np.nan)
+        ia = np.searchsorted(alphas, data[:, 0])
+        ir = np.searchsorted(res, data[:, 1])
+        cl[ir, ia] = data[:, 2]
+        cd[ir, ia] = data[:, 3]
+        if np.isnan(cl).any():
+            raise ValueError(f"path: {where!r} does not hold the same alpha grid for every Re")
+        if res.size == 1:
+            return cls(np.deg2rad(alphas), cl[0], cd[0], name=name)
+        return cls(np.deg2rad(alphas), cl, cd, reynolds=res, name=name)
+
+
+@functools.lru_cache(maxsize=1)
+def naca0012() -> Polar:
+    """The shipped default: NACA 0012, +-180 deg, Re 5e4..1e6 (NeuralFoil 360-degree table).
+
+    Source: ../shared/reference/bemt/airfoils/naca0012_neuralfoil_360.csv (AeroSandbox 4.2.10,
+    NeuralFoil xlarge, n_crit 9, Mach 0), copied into the package data.
+    """
+    text = resources.files("proprotor_jax").joinpath("data/naca0012_neuralfoil_360.csv").read_text()
+    return Polar._from_csv_lines(text.splitlines(), "NACA 0012 (NeuralFoil, 360 deg)", "naca0012 data")
+
+
+def _as_float_array(value, name):
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric") from exc
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite (no NaN or inf)")
+    return arr
+
+
+def _akima_rows(alpha, table):
+    """Akima cubic coefficients (n_alpha - 1, 4, n_re) for every row of ``table`` (n_re, n_alpha)."""
+    values = table.T  # (n_alpha, n_re)
+    return hermite_coefficients(alpha, values, akima_slopes(alpha, values))
+
+
+def _pchip_across_rows(knots, rows, query):
+    """PCHIP in the last axis of ``rows`` (..., n) at ``query`` (...), clamped to the knots.
+
+    Every element has its own data row: slopes are computed row-wise, then one interval is
+    gathered per element.
+    """
+    n = knots.shape[0]
+    q = jnp.clip(query, knots[0], knots[-1])
+    vals = jnp.moveaxis(rows, -1, 0)  # (n, ...)
+    slopes = pchip_slopes(knots, vals)
+    idx = jnp.clip(jnp.searchsorted(knots, q, side="right") - 1, 0, n - 2)
+    take = lambda a, i: jnp.take_along_axis(jnp.moveaxis(a, 0, -1), i[..., None], axis=-1)[..., 0]
+    y0, y1 = take(vals, idx), take(vals, idx + 1)
+    d0, d1 = take(slopes, idx), take(slopes, idx + 1)
+    h = knots[idx + 1] - knots[idx]
+    t = (q - knots[idx]) / h
+    h00 = (1 + 2 * t) * (1 - t) ** 2
+    h10 = t * (1 - t) ** 2
+    h01 = t**2 * (3 - 2 * t)
+    h11 = t**2 * (t - 1)
+    return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
+
+
+__all__ = ["Polar", "naca0012"]

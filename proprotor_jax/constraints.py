@@ -1,0 +1,54 @@
+"""Constraint building blocks: finite-difference curvature and Kreisselmeier-Steinhauser
+aggregation (docs/physics.md §5). All functions are pure and differentiable.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from jax import lax
+
+
+def second_derivative(values, positions):
+    """d2f/dr2 at every station by three-point finite differences.
+
+    Interior points use the (non-uniform) three-point formula, which for uniform spacing h is
+    (f[i+1] - 2 f[i] + f[i-1]) / h^2 (second order). The end points reuse the stencil of their
+    neighbour (first order): at the hub the value at station 1, at the tip that at station n-2.
+    Exact for quadratics everywhere.
+
+    Args:
+        values: (n,) f at the stations, n >= 3.
+        positions: (n,) strictly increasing station coordinates.
+    Returns:
+        (n,) second derivatives.
+    """
+    f = jnp.asarray(values)
+    r = jnp.asarray(positions)
+    if f.shape[0] < 3:
+        raise ValueError(f"values needs at least 3 stations, got {f.shape[0]}")
+    h0 = r[1:-1] - r[:-2]
+    h1 = r[2:] - r[1:-1]
+    inner = 2.0 * (f[:-2] / (h0 * (h0 + h1)) - f[1:-1] / (h0 * h1) + f[2:] / (h1 * (h0 + h1)))
+    return jnp.concatenate([inner[:1], inner, inner[-1:]])
+
+
+def ks_max(g, rho=50.0):
+    """Smooth conservative maximum: max(g) <= KS <= max(g) + ln(n)/rho.
+
+    Uses the max-shifted form, so no overflow. ``rho`` is the aggregation parameter; it acts on
+    the values as given, so normalise ``g`` to O(1) first (the design problem does).
+    """
+    g = jnp.asarray(g)
+    gmax = jnp.max(g)
+    # stop_gradient on the shift: KS is invariant to it, and its derivative would only add a
+    # kink-valued term that cancels exactly
+    shift = lax.stop_gradient(gmax)
+    return shift + jnp.log(jnp.sum(jnp.exp(rho * (g - shift)))) / rho
+
+
+def ks_min(g, rho=50.0):
+    """Smooth conservative minimum: min(g) - ln(n)/rho <= KS_min <= min(g)."""
+    return -ks_max(-jnp.asarray(g), rho)
+
+
+__all__ = ["second_derivative", "ks_max", "ks_min"]

@@ -1,0 +1,155 @@
+"""Piecewise-cubic Hermite interpolants in JAX: PCHIP (Fritsch-Carlson) and Akima.
+
+Both reproduce SciPy (``PchipInterpolator``, ``Akima1DInterpolator(method="akima")``) to
+round-off, are differentiable with respect to the data values ``y`` (and the knots ``x``) and
+the query points, and extrapolate with the end polynomials as SciPy does.
+
+Shapes: knots ``x`` (n,) strictly increasing, values ``y`` (n, ...) with the interpolation
+axis first, queries ``xq`` of any shape; the result has shape ``xq.shape + y.shape[1:]``.
+
+Pitfalls (docs/physics.md §1): PCHIP's limiter sets a slope to zero where neighbouring secant
+slopes change sign, and Akima's weights use absolute values: both have kinks at ties, where
+derivatives are one-sided but finite. Division guards use the double-``where`` pattern so that
+unused branches cannot put NaN into gradients.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+
+def _safe_div(num, den, fallback=0.0):
+    """num/den where den != 0, ``fallback`` elsewhere, with NaN-free gradients."""
+    ok = den != 0
+    return jnp.where(ok, num / jnp.where(ok, den, 1.0), fallback)
+
+
+def _expand(a, ndim):
+    """Append trailing singleton axes so ``a`` (n,) broadcasts against (n, ...)."""
+    return a.reshape(a.shape + (1,) * (ndim - 1))
+
+
+def pchip_slopes(x, y):
+    """Knot derivatives of the Fritsch-Carlson monotone cubic (SciPy's PCHIP rule).
+
+    Args:
+        x: (n,) strictly increasing knots, n >= 2.
+        y: (n, ...) values.
+    Returns:
+        (n, ...) slopes dy/dx at the knots.
+    """
+    x = jnp.asarray(x)
+    y = jnp.asarray(y)
+    n = x.shape[0]
+    h = _expand(jnp.diff(x), y.ndim)
+    m = jnp.diff(y, axis=0) / h
+    if n == 2:
+        return jnp.concatenate([m, m], axis=0)
+    m0, m1 = m[:-1], m[1:]
+    h0, h1 = h[:-1], h[1:]
+    w1 = 2.0 * h1 + h0
+    w2 = h1 + 2.0 * h0
+    same_sign = (jnp.sign(m0) == jnp.sign(m1)) & (m0 != 0) & (m1 != 0)
+    # weighted harmonic mean of the neighbouring secant slopes, only where they agree in sign
+    inv = (w1 / jnp.where(same_sign, m0, 1.0) + w2 / jnp.where(same_sign, m1, 1.0)) / (w1 + w2)
+    interior = jnp.where(same_sign, 1.0 / jnp.where(same_sign, inv, 1.0), 0.0)
+    first = _pchip_edge(h[0], h[1], m[0], m[1])
+    last = _pchip_edge(h[-1], h[-2], m[-1], m[-2])
+    return jnp.concatenate([first[None], interior, last[None]], axis=0)
+
+
+def _pchip_edge(h0, h1, m0, m1):
+    """One-sided three-point end slope with SciPy's shape-preserving adjustments."""
+    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    d = jnp.where(jnp.sign(d) != jnp.sign(m0), 0.0, d)
+    clip = (jnp.sign(m0) != jnp.sign(m1)) & (jnp.abs(d) > 3.0 * jnp.abs(m0))
+    return jnp.where(clip, 3.0 * m0, d)
+
+
+def akima_slopes(x, y):
+    """Knot derivatives of Akima's (1970) interpolant, as SciPy's ``method="akima"``.
+
+    Args:
+        x: (n,) strictly increasing knots, n >= 2.
+        y: (n, ...) values.
+    Returns:
+        (n, ...) slopes at the knots.
+    """
+    x = jnp.asarray(x)
+    y = jnp.asarray(y)
+    n = x.shape[0]
+    h = _expand(jnp.diff(x), y.ndim)
+    m = jnp.diff(y, axis=0) / h
+    if n == 2:
+        return jnp.concatenate([m, m], axis=0)
+    # two ghost secants at each end by linear extrapolation of the secant sequence
+    ml1 = 2.0 * m[0] - m[1]
+    ml2 = 2.0 * ml1 - m[0]
+    mr1 = 2.0 * m[-1] - m[-2]
+    mr2 = 2.0 * mr1 - m[-1]
+    mm = jnp.concatenate([ml2[None], ml1[None], m, mr1[None], mr2[None]], axis=0)
+    dm = jnp.abs(jnp.diff(mm, axis=0))
+    f1 = dm[2:]
+    f2 = dm[:-2]
+    f12 = f1 + f2
+    fill = 0.5 * (mm[3:] + mm[:-3])
+    # SciPy's rule: the weighted slope is used only where f12 is not negligible
+    threshold = 1e-9 * jnp.max(f12, axis=0, keepdims=True)
+    defined = f12 > threshold
+    weighted = (f1 * mm[1:-2] + f2 * mm[2:-1]) / jnp.where(defined, f12, 1.0)
+    return jnp.where(defined, weighted, fill)
+
+
+def hermite_coefficients(x, y, dydx):
+    """Per-interval cubic coefficients c0..c3 in the local variable s = xq - x_k.
+
+    Returns an array (n - 1, 4, ...) with p(s) = c0 + c1 s + c2 s^2 + c3 s^3.
+    """
+    h = _expand(jnp.diff(x), y.ndim)
+    dy = jnp.diff(y, axis=0)
+    m = dy / h
+    d0, d1 = dydx[:-1], dydx[1:]
+    c0 = y[:-1]
+    c1 = d0
+    c2 = (3.0 * m - 2.0 * d0 - d1) / h
+    c3 = (d0 + d1 - 2.0 * m) / h**2
+    return jnp.stack([c0, c1, c2, c3], axis=1)
+
+
+def evaluate_piecewise_cubic(x, coefficients, xq):
+    """Evaluate coefficients from :func:`hermite_coefficients` at ``xq`` (any shape).
+
+    Queries outside [x[0], x[-1]] use the first or last polynomial (SciPy's extrapolation).
+    """
+    x = jnp.asarray(x)
+    xq = jnp.asarray(xq, dtype=x.dtype)
+    idx = jnp.clip(jnp.searchsorted(x, xq, side="right") - 1, 0, x.shape[0] - 2)
+    s = xq - x[idx]
+    c = coefficients[idx]  # xq.shape + (4,) + trailing value axes
+    c = jnp.moveaxis(c, xq.ndim, 0)  # (4,) + xq.shape + trailing
+    s = s.reshape(s.shape + (1,) * (c.ndim - 1 - xq.ndim))
+    return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+
+
+def pchip(x, y, xq):
+    """PCHIP interpolation of (x, y) at ``xq`` (as ``scipy.interpolate.PchipInterpolator``)."""
+    x = jnp.asarray(x)
+    y = jnp.asarray(y)
+    return evaluate_piecewise_cubic(x, hermite_coefficients(x, y, pchip_slopes(x, y)), xq)
+
+
+def akima(x, y, xq):
+    """Akima interpolation of (x, y) at ``xq`` (as ``scipy.interpolate.Akima1DInterpolator``)."""
+    x = jnp.asarray(x)
+    y = jnp.asarray(y)
+    return evaluate_piecewise_cubic(x, hermite_coefficients(x, y, akima_slopes(x, y)), xq)
+
+
+__all__ = [
+    "pchip",
+    "akima",
+    "pchip_slopes",
+    "akima_slopes",
+    "hermite_coefficients",
+    "evaluate_piecewise_cubic",
+]
