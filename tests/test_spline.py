@@ -1,0 +1,68 @@
+"""PCHIP and Akima against SciPy, and their gradients against central finite differences."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import scipy.interpolate as si
+
+from conftest import assert_gradient_matches, central_difference_study
+from proprotor_jax.spline import akima, pchip
+
+RNG = np.random.default_rng(1234)
+
+
+def _data(n=12, trailing=()):
+    x = np.sort(RNG.uniform(0.0, 10.0, n))
+    y = RNG.normal(size=(n,) + trailing)
+    return x, y
+
+
+@pytest.mark.parametrize("trailing", [(), (3,)])
+def test_pchip_matches_scipy(trailing):
+    x, y = _data(trailing=trailing)
+    xq = np.linspace(x[0] - 1.0, x[-1] + 1.0, 701)  # includes extrapolation
+    ref = si.PchipInterpolator(x, y)(xq)
+    err = np.max(np.abs(np.asarray(pchip(x, y, xq)) - ref)) / np.max(np.abs(ref))
+    print(f"PCHIP vs SciPy relative error {err:.2e}")
+    assert err < 1e-12
+
+
+@pytest.mark.parametrize("trailing", [(), (3,)])
+def test_akima_matches_scipy(trailing):
+    x, y = _data(trailing=trailing)
+    xq = np.linspace(x[0], x[-1], 701)
+    ref = si.Akima1DInterpolator(x, y)(xq)
+    err = np.max(np.abs(np.asarray(akima(x, y, xq)) - ref)) / np.max(np.abs(ref))
+    print(f"Akima vs SciPy relative error {err:.2e}")
+    assert err < 1e-12
+
+
+def test_flat_and_monotone_data_match_scipy():
+    """Ties and plateaus exercise the limiter branches of both schemes."""
+    x = np.arange(12.0) ** 1.3
+    y = np.array([0, 0, 1, 1, 1, 2, 3, 3, 2, 2, 2, 0.0])
+    xq = np.linspace(x[0], x[-1], 400)
+    assert np.max(np.abs(np.asarray(pchip(x, y, xq)) - si.PchipInterpolator(x, y)(xq))) < 1e-12
+    assert np.max(np.abs(np.asarray(akima(x, y, xq)) - si.Akima1DInterpolator(x, y)(xq))) < 1e-12
+    # PCHIP never overshoots monotone data
+    ym = np.cumsum(RNG.uniform(0.1, 1.0, 12))
+    v = np.asarray(pchip(x, ym, xq))
+    assert np.all(np.diff(v) >= -1e-14)
+
+
+@pytest.mark.parametrize("interp", [pchip, akima])
+def test_gradient_wrt_values_and_queries(interp):
+    """d(sum w * f(xq))/dy and d/dxq vs central FD, away from ties (smooth random data)."""
+    x = np.linspace(0.0, 1.0, 6)
+    y = np.array([1.0, 1.3, 1.9, 2.2, 2.1, 1.5])  # one interior extremum, no ties
+    xq = np.linspace(0.03, 0.97, 20)
+    w = RNG.normal(size=xq.shape)
+    fy = lambda yy: jnp.sum(w * interp(x, yy, xq))
+    direction = RNG.normal(size=y.shape)
+    exact = jnp.dot(jax.grad(fy)(jnp.asarray(y)), direction)
+    assert_gradient_matches(exact, central_difference_study(fy, y, direction), 1e-8, label="dy")
+    fq = lambda q: jnp.sum(w * interp(x, y, q))
+    dq = RNG.normal(size=xq.shape)
+    exact_q = jnp.dot(jax.grad(fq)(jnp.asarray(xq)), dq)
+    assert_gradient_matches(exact_q, central_difference_study(fq, xq, dq), 1e-8, label="dxq")
