@@ -53,7 +53,7 @@ def __getattr__(name):
 
         return DesignProblem
     if name == "optimize":
-        from .optimize import optimize
+        from .optimizers import optimize
 
         return optimize
     raise AttributeError(f"module 'proprotor_jax' has no attribute {name!r}")

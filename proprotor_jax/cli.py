@@ -1,0 +1,99 @@
+"""Command line: ``proprotor-jax optimize CONFIG --out DIR`` and ``proprotor-jax evaluate CONFIG``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import time
+
+
+def _optimize(args) -> int:
+    from .io import build_result_record, write_result
+    from .optimizers import optimize
+    from .plotting.design import plot_convergence, plot_design_comparison
+    from .problem import DesignProblem
+
+    t0 = time.perf_counter()
+    prob = DesignProblem.from_case(args.config, **({"method": args.method} if args.method else {}))
+    s = prob.settings
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"{s.name}: model={s.model}, constraints={list(prob.constraint_names)}, "
+          f"thrust target {prob.thrust_target:.6f} N (set-up incl. compilation {time.perf_counter() - t0:.1f} s)",
+          file=sys.stderr)
+    res = optimize(prob, method=s.method, history_path=out / "history.jsonl", resume=args.resume,
+                   progress=not args.quiet, maxiter=s.maxiter, stationarity_tol=s.stationarity_tol,
+                   feasibility_tol=s.feasibility_tol)
+    record = build_result_record(prob, res)
+    record["total_wall_time_s"] = time.perf_counter() - t0
+    write_result(out / "result.json", record)
+    plot_design_comparison(prob, prob.initial_point(), res.x, out / "design.png",
+                           title=f"{s.name} ({s.model}, {res.method}): eta {record['initial']['efficiency']:.4f}"
+                                 f" -> {record['final']['efficiency']:.4f}")
+    plot_convergence(res.history, prob.thrust_target, out / "convergence.png", title=f"{s.name} convergence",
+                     constraint_names=prob.constraint_names)
+    k = res.kkt
+    print(json.dumps({
+        "case": s.name, "success": res.success, "iterations": res.iterations,
+        "efficiency": [record["initial"]["efficiency"], record["final"]["efficiency"]],
+        "rpm": [record["initial"]["rpm"], record["final"]["rpm"]],
+        "stationarity": k["stationarity"], "feasibility": k["feasibility"],
+        "active_constraints": res.active_constraints, "wall_time_s": record["total_wall_time_s"],
+        "figures": [str(out / "design.png"), str(out / "convergence.png")],
+    }, indent=2))
+    return 0 if res.success else 1
+
+
+def _evaluate(args) -> int:
+    import numpy as np
+
+    from .problem import DesignProblem
+
+    prob = DesignProblem.from_case(args.config)
+    x = prob.initial_point() if args.x is None else np.asarray(json.loads(args.x), dtype=float)
+    out = prob.evaluate(x)
+    out["case"] = prob.settings.name
+    out["model"] = prob.settings.model
+    out["thrust_target"] = prob.thrust_target
+    if args.figure and out.get("oaspl") is not None:
+        from .plotting.design import plot_design_comparison  # noqa: F401  (keeps imports lazy)
+
+        try:
+            from .plotting.acoustics import plot_observer_spectrum
+        except ImportError:
+            plot_observer_spectrum = None
+        if plot_observer_spectrum is not None:
+            d = prob.details(x)
+            plot_observer_spectrum(prob, x, d, args.figure)
+            out["spectrum_figure"] = str(args.figure)
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="proprotor-jax", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("optimize", help="run a design optimization from a TOML config")
+    p.add_argument("config", help="experiments/caseN.toml or a case name such as case1")
+    p.add_argument("--out", required=True, help="output folder: history.jsonl, result.json, figures")
+    p.add_argument("--method", choices=("slsqp", "auglag"), default=None, help="override the config's method")
+    p.add_argument("--resume", action="store_true", help="continue from the last record of history.jsonl")
+    p.add_argument("--quiet", action="store_true", help="no per-iteration progress lines")
+    p.set_defaults(func=_optimize)
+    e = sub.add_parser("evaluate", help="analyse the initial design (or --x) of a config, print JSON")
+    e.add_argument("config")
+    e.add_argument("--x", default=None, help="scaled design vector as a JSON list (default: initial point)")
+    e.add_argument("--figure", default=None, help="write the microphone spectrum figure to this PNG")
+    e.set_defaults(func=_evaluate)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as exc:
+        print(f"proprotor-jax: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

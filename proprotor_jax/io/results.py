@@ -1,0 +1,56 @@
+"""result.json: the record of one optimization run (fields listed in api.md)."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import platform
+
+import numpy as np
+
+
+def build_result_record(prob, res) -> dict:
+    """Collect what api.md asks result.json to hold, for a DesignProblem and its result."""
+    s = prob.settings
+    initial = prob.summary(prob.initial_point())
+    final = prob.summary(res.x)
+    f, g, _, _ = prob.objective_and_constraints(res.x, gradients=False)
+    return {
+        "case": s.name,
+        "description": s.description,
+        "model": s.model,
+        "method": res.method,
+        "x": np.asarray(res.x).tolist(),
+        "success": bool(res.success),
+        "optimizer_success": bool(res.optimizer_success),
+        "message": res.message,
+        "kkt": {k: res.kkt[k] for k in ("stationarity", "feasibility", "complementarity", "multipliers",
+                                        "bound_multipliers", "active_bounds")},
+        "tolerances": {"stationarity": s.stationarity_tol, "feasibility": s.feasibility_tol},
+        "iterations": int(res.iterations),
+        "function_evaluations": int(res.function_evaluations),
+        "gradient_evaluations": int(res.gradient_evaluations),
+        "wall_time_s": float(res.wall_time_s),
+        "initial": initial,
+        "final": final,
+        "thrust_target": prob.thrust_target,
+        "oaspl_limit": prob.oaspl_limit if s.acoustic else None,
+        "constraints": dict(zip(prob.constraint_names, np.asarray(g).tolist())),
+        "constraint_kinds": dict(zip(prob.constraint_names, prob.constraint_kinds)),
+        "active_constraints": list(res.active_constraints),
+        "objective": float(f),
+        "machine": {"platform": platform.platform(), "processor": platform.machine()},
+    }
+
+
+def write_result(path, record: dict) -> None:
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record, indent=2) + "\n")
+
+
+def load_result(path) -> dict:
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise ValueError(f"path: no result file at {str(path)!r}")
+    return json.loads(path.read_text())

@@ -1,0 +1,60 @@
+"""SciPy SLSQP driven by the problem's exact gradients (one evaluation serves f, g, df, dg)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import minimize
+
+from .common import Progress, kkt_at, make_record
+from .result import OptimizationResult
+
+
+def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
+              history=None, progress=True, iteration_offset=0, t_offset=0.0):
+    """Minimize with scipy's SLSQP.
+
+    ``history`` is a HistoryWriter (or None); each SLSQP iteration appends a record.
+    ``iteration_offset``/``t_offset`` continue counts of a resumed run.
+    """
+    t0 = time.perf_counter() - t_offset
+    eq = [i for i, k in enumerate(prob.constraint_kinds) if k == "eq"]
+    ineq = [i for i, k in enumerate(prob.constraint_kinds) if k == "ineq"]
+
+    def fun(x):
+        f, _, df, _ = prob.objective_and_constraints(x, gradients=True)
+        return f, df
+
+    def cons(idx, sign):
+        return {
+            "type": "eq" if sign == 0 else "ineq",
+            # scipy's "ineq" means c(x) >= 0; ours means g(x) <= 0
+            "fun": lambda x: (1 if sign == 0 else -1) * prob.objective_and_constraints(x)[1][idx],
+            "jac": lambda x: (1 if sign == 0 else -1) * prob.objective_and_constraints(x)[3][idx],
+        }
+
+    constraints = ([cons(eq, 0)] if eq else []) + ([cons(ineq, 1)] if ineq else [])
+    show = Progress(progress, "slsqp")
+    count = {"it": iteration_offset}
+
+    def callback(xk):
+        count["it"] += 1
+        rec = make_record(prob, count["it"], xk, t0)
+        if history is not None:
+            history.append(rec)
+        show(rec)
+
+    lower, upper = prob.bounds
+    res = minimize(fun, np.asarray(x0, float), jac=True, method="SLSQP", bounds=list(zip(lower, upper)),
+                   constraints=constraints, callback=callback,
+                   options={"maxiter": maxiter, "ftol": ftol})
+    x = np.clip(res.x, lower, upper)
+    _, _, k = kkt_at(prob, x)
+    ok = bool(res.success) and k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
+    return OptimizationResult(
+        x=x, success=ok, optimizer_success=bool(res.success), message=str(res.message), kkt=k,
+        iterations=int(res.nit) + iteration_offset, function_evaluations=int(prob.num_evaluations),
+        gradient_evaluations=int(prob.num_gradient_evaluations), wall_time_s=time.perf_counter() - t0,
+        history=list(history.records) if history is not None else [], method="slsqp",
+        active_constraints=k["active_constraints"])

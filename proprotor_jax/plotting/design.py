@@ -1,0 +1,79 @@
+"""Figures of a design optimization in the style of the reference study's Fig. 3:
+chord and twist before/after (splines and control points), and the convergence history of
+rpm, thrust minus target, efficiency (plus OASPL and curvature KS where constrained).
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..geometry import TIP_RADIUS  # noqa: E402
+
+INCH = 0.0254
+
+
+def plot_design_comparison(prob, x_initial, x_final, path, title=""):
+    """Chord [in] and twist [deg] vs r/R_tip: initial and final splines with control points,
+    plus the spanwise normal and tangential loading of both designs."""
+    di, df = prob.details(x_initial), prob.details(x_final)
+    des_i, des_f = prob.design_from_x(x_initial), prob.design_from_x(x_final)
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
+    r_fine = np.linspace(float(des_i.cp_radii[0]), float(des_i.cp_radii[-1]), 200)
+    from ..spline import pchip
+
+    for des, d, style, label in ((des_i, di, "--", "initial"), (des_f, df, "-", "optimized")):
+        cp_r = np.asarray(des.cp_radii) / TIP_RADIUS
+        ax[0, 0].plot(r_fine / TIP_RADIUS, np.asarray(pchip(des.cp_radii, des.chord_cp, r_fine)) / INCH, style,
+                      label=f"{label} ({float(des.rpm):.0f} rpm)")
+        ax[0, 0].plot(cp_r, np.asarray(des.chord_cp) / INCH, "o", color=ax[0, 0].lines[-1].get_color())
+        ax[0, 1].plot(r_fine / TIP_RADIUS, np.rad2deg(np.asarray(pchip(des.cp_radii, des.twist_cp, r_fine))), style,
+                      label=label)
+        ax[0, 1].plot(cp_r, np.rad2deg(np.asarray(des.twist_cp)), "o", color=ax[0, 1].lines[-1].get_color())
+        ax[1, 0].plot(d["radii"] / TIP_RADIUS, d["Np"], style, label=label)
+        ax[1, 1].plot(d["radii"] / TIP_RADIUS, d["Tp"], style, label=label)
+    lo, hi = prob.settings.chord_bounds
+    for b in (lo, hi):
+        ax[0, 0].axhline(b / INCH, color="0.7", lw=0.8, ls=":")
+    ax[0, 0].set(xlabel="r / R_tip", ylabel="chord [in]", title="chord")
+    ax[0, 1].set(xlabel="r / R_tip", ylabel="twist [deg]", title="twist")
+    ax[1, 0].set(xlabel="r / R_tip", ylabel="Np [N/m]", title="normal loading (per blade)")
+    ax[1, 1].set(xlabel="r / R_tip", ylabel="Tp [N/m]", title="circumferential loading (per blade)")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def plot_convergence(history, thrust_target, path, title="", constraint_names=()):
+    """rpm, thrust - target, efficiency (and OASPL, KKT stationarity) per iteration."""
+    if not history:
+        return
+    it = [h["iteration"] for h in history]
+    panels = [("rpm", [h["rpm"] for h in history], "rpm"),
+              ("thrust - target [N]", [h["thrust"] - thrust_target for h in history], "thrust"),
+              ("efficiency", [h["efficiency"] for h in history], "eta")]
+    if "oaspl" in constraint_names:
+        panels.append(("OASPL [dB]", [h["oaspl"] for h in history], "oaspl"))
+    for name in ("chord_concavity", "twist_concavity"):
+        if name in constraint_names:
+            panels.append((f"{name} (KS, <= 0)", [h["constraints"][name] for h in history], name))
+    panels.append(("KKT stationarity", [max(h["stationarity"], 1e-16) for h in history], "kkt"))
+    fig, ax = plt.subplots(len(panels), 1, figsize=(7, 2.0 * len(panels)), sharex=True, constrained_layout=True)
+    for a, (label, values, key) in zip(ax, panels):
+        a.plot(it, values, ".-")
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+        if key == "kkt":
+            a.set_yscale("log")
+    ax[-1].set_xlabel("iteration")
+    if title:
+        ax[0].set_title(title)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

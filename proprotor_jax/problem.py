@@ -1,0 +1,372 @@
+"""The design problem as one pure function: design vector -> objective and constraints.
+
+Data flow (one jit-compiled function, exact reverse-mode derivatives):
+
+    x (13,) --unscale--> Design(omega, chord_cp, twist_cp) --PCHIP--> Rotor at 20 stations
+      --BEMT or UVLM--> thrust, torque, loads --compact F1A--> OASPL at the microphone
+      --curvature + KS--> concavity measures
+
+Design vector and scaling. x = (rpm, chord_cp[0..5], twist_cp[0..5]) mapped affinely onto
+[0, 1] by the bounds of docs/problem.md: x_i = (p_i - lower_i) / (upper_i - lower_i), with rpm
+in 3000..9000, chord in 1..5 in and twist in 5..85 deg. Every variable is then O(1) and the box
+is [0, 1]^13, so optimizer tolerances mean the same thing for every variable.
+
+Objective and constraints (scipy's "ineq" is c >= 0; here, as in api.md, feasible means g == 0
+for "eq" and g <= 0 for "ineq"):
+
+* f = -efficiency.
+* thrust (eq): (T - T_target) / T_target; T_target is the initial design's thrust as the same
+  model predicts it, unless the case sets ``thrust_target``.
+* chord_concavity (ineq, cases 4-6): KS_max over stations of c''(r) R_tip^2 / c_ref (c_ref =
+  1.5 in) <= 0.
+* twist_concavity (ineq, cases 4-6): -KS_min over stations of theta''(r) R_tip^2 <= 0.
+* oaspl (ineq, cases 5-6): (OASPL - (OASPL_initial - 4 dB)) / 1 dB <= 0.
+
+Curvatures are normalized to O(1) before KS so that ``ks_rho`` (default 100) sets the
+conservatism: KS exceeds the true maximum by at most ln(20)/rho = 0.03 in those units.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import bemt
+from .airfoil import naca0012
+from .atmosphere import Atmosphere
+from .constraints import ks_max, ks_min, second_derivative
+from .geometry import (
+    BASELINE_CHORD,
+    CONTROL_POINT_FRACTIONS,
+    TIP_RADIUS,
+    Design,
+    baseline_design,
+    omega_to_rpm,
+    rotor_from_design,
+    rpm_to_omega,
+)
+from .settings import CaseSettings
+
+try:  # the acoustic model is optional at import time (cases without noise still run)
+    from . import acoustics as _acoustics
+except ImportError:  # pragma: no cover - exercised only while the acoustics package is absent
+    _acoustics = None
+
+NUM_CP = len(CONTROL_POINT_FRACTIONS)
+#: Names of the scalar outputs of :func:`analyze`, in the order of the output vector.
+OUTPUT_NAMES = ("efficiency", "thrust", "torque", "power", "oaspl", "chord_curvature", "twist_curvature")
+
+
+def acoustics_available() -> bool:
+    return _acoustics is not None and hasattr(_acoustics, "rotor_oaspl")
+
+
+# ---------------------------------------------------------------------------------------
+# the physics chain
+# ---------------------------------------------------------------------------------------
+def analyze(design: Design, settings: CaseSettings, with_oaspl: bool = True, details: bool = False):
+    """Evaluate one design: aerodynamics, noise and curvature measures.
+
+    Pure and traceable: call it under ``jit``/``grad`` with a Design of tracers.
+
+    Returns a dict of scalars (efficiency [-], thrust [N], torque [N m], power [W], oaspl [dB]
+    (NaN-free 0.0 placeholder only when ``with_oaspl`` is False), chord_curvature and
+    twist_curvature (the normalized KS measures of the module docstring)); with ``details`` it
+    also holds per-station arrays (radii, chord, twist, Np, Tp, alpha, cl, cd, ...).
+    """
+    air = Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
+    rotor = rotor_from_design(design, num_stations=settings.num_stations, polar=naca0012())
+    omega = design.omega
+    v_inf = settings.v_inf
+    out = {}
+    if settings.model == "bemt":
+        sol = bemt.solve(rotor, v_inf=v_inf, omega=omega, air=air, mach_correction=settings.mach_correction)
+        thrust, torque = sol.thrust, sol.torque
+        loads = {"Np": sol.Np, "Tp": sol.Tp}
+        if details:
+            out.update({k: getattr(sol, k) for k in ("alpha", "cl", "cd", "phi", "a", "ap", "W", "F")})
+            out["converged"] = sol.converged
+    else:  # pragma: no cover - needs the vortex-lattice package
+        from . import uvlm
+
+        sim = uvlm.simulate(rotor=rotor, wing=_case_wing(settings), v_inf=v_inf, omega=omega, air=air,
+                            num_revolutions=settings.num_revolutions,
+                            steps_per_revolution=settings.steps_per_revolution,
+                            num_chord=settings.num_chordwise_panels)
+        last = slice(-settings.steps_per_revolution, None)
+        thrust = jnp.mean(sim.thrust[last])
+        torque = jnp.mean(sim.torque[last])
+        loads = {"Np_t": sim.Np[last], "Tp_t": sim.Tp[last]}
+        loads["Np"] = jnp.mean(loads["Np_t"], axis=(0, 1))
+        loads["Tp"] = jnp.mean(loads["Tp_t"], axis=(0, 1))
+        if details:
+            out["wing_lift_coefficient"] = sim.wing_lift_coefficient
+    power = torque * omega
+    # eta = T V / P, defined as 0 for T <= 0 (docs/physics.md §0); the double where keeps the
+    # unused branch's gradient finite
+    positive = (thrust > 0) & (power > 0)
+    efficiency = jnp.where(positive, thrust * v_inf / jnp.where(positive, power, 1.0), 0.0)
+    if with_oaspl and acoustics_available():
+        if settings.model == "bemt":
+            oaspl = _acoustics.rotor_oaspl(rotor, loads["Np"], loads["Tp"], omega, v_inf, settings.observer,
+                                           air=air, observer_moves_with_rotor=settings.observer_moves_with_rotor)
+        else:  # pragma: no cover
+            oaspl = _acoustics.unsteady_rotor_oaspl(rotor, loads["Np_t"], loads["Tp_t"], omega, v_inf,
+                                                    settings.observer, air=air,
+                                                    observer_moves_with_rotor=settings.observer_moves_with_rotor)
+    else:
+        oaspl = jnp.zeros(())
+    chord_curv = second_derivative(rotor.chord, rotor.radii) * TIP_RADIUS**2 / BASELINE_CHORD
+    twist_curv = second_derivative(rotor.twist, rotor.radii) * TIP_RADIUS**2
+    out.update(
+        efficiency=efficiency,
+        thrust=thrust,
+        torque=torque,
+        power=power,
+        oaspl=oaspl,
+        chord_curvature=ks_max(chord_curv, settings.ks_rho),
+        twist_curvature=ks_min(twist_curv, settings.ks_rho),
+    )
+    if details:
+        out.update(radii=rotor.radii, chord=rotor.chord, twist=rotor.twist, chord_d2=chord_curv,
+                   twist_d2=twist_curv, **{k: v for k, v in loads.items()})
+    return out
+
+
+def _case_wing(settings: CaseSettings):  # pragma: no cover - needs the vortex-lattice package
+    if not settings.wing:
+        return None
+    from . import uvlm
+
+    return uvlm.Wing.rectangle(span=2 * TIP_RADIUS, chord=0.919 * TIP_RADIUS, incidence=np.deg2rad(5.0),
+                               tip_leading_edge=(TIP_RADIUS / 4, 0.0, 0.0), side=settings.wing_side)
+
+
+# ---------------------------------------------------------------------------------------
+# the design problem
+# ---------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class _Cache:
+    x: np.ndarray | None = None
+    values: np.ndarray | None = None
+    jacobian: np.ndarray | None = None
+
+
+class DesignProblem:
+    """A design case: scaled design vector, objective, constraints and exact gradients.
+
+    Build with ``DesignProblem(settings)`` or ``DesignProblem.from_case("case1")``. One
+    jit-compiled function returns all scalar outputs and their Jacobian (one forward pass,
+    one vectorized reverse pass); ``evaluate`` and ``objective_and_constraints`` share a cache
+    keyed by x, so SLSQP's separate calls for f, g and their gradients cost one evaluation.
+    """
+
+    def __init__(self, settings: CaseSettings, initial_design: Design | None = None):
+        if not isinstance(settings, CaseSettings):
+            raise ValueError(f"settings must be a CaseSettings, got {type(settings)}")
+        if settings.acoustic and not acoustics_available():
+            raise ValueError("settings: acoustic = true needs proprotor_jax.acoustics, which is not available")
+        self.settings = settings
+        self._with_oaspl = settings.acoustic or (settings.track_oaspl and acoustics_available())
+        lo = np.concatenate([[settings.rpm_bounds[0]], np.full(NUM_CP, settings.chord_bounds[0]),
+                             np.full(NUM_CP, settings.twist_bounds[0])])
+        hi = np.concatenate([[settings.rpm_bounds[1]], np.full(NUM_CP, settings.chord_bounds[1]),
+                             np.full(NUM_CP, settings.twist_bounds[1])])
+        self._lower_phys, self._span_phys = lo, hi - lo
+        self._cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
+        self._initial_design = initial_design if initial_design is not None else _initial_design(settings)
+        self._x0 = self.x_from_design(self._initial_design)
+        if np.any(self._x0 < -1e-12) or np.any(self._x0 > 1 + 1e-12):
+            raise ValueError(f"initial design lies outside the bounds (scaled x0 = {self._x0})")
+        self._x0 = np.clip(self._x0, 0.0, 1.0)
+        self._outputs_and_jacobian = jax.jit(self._outputs_and_jacobian_impl)
+        self._details = None
+        self._cache = _Cache()
+        self.num_evaluations = 0
+        self.num_gradient_evaluations = 0
+        initial = self._outputs(self._x0)
+        self.initial_outputs = dict(zip(OUTPUT_NAMES, initial.tolist()))
+        self.thrust_target = float(settings.thrust_target or self.initial_outputs["thrust"])
+        self.oaspl_limit = self.initial_outputs["oaspl"] - settings.oaspl_reduction_db
+        names, kinds = ["thrust"], ["eq"]
+        if settings.concavity:
+            names += ["chord_concavity", "twist_concavity"]
+            kinds += ["ineq", "ineq"]
+        if settings.acoustic:
+            names.append("oaspl")
+            kinds.append("ineq")
+        self.constraint_names = tuple(names)
+        self.constraint_kinds = tuple(kinds)
+
+    # ---- construction helpers ----------------------------------------------------------
+    @classmethod
+    def from_case(cls, case: str, **overrides) -> "DesignProblem":
+        """The problem of ``experiments/<case>.toml`` ("case1" .. "case6", "case1_noise")
+        or of a path to a TOML config; keyword overrides replace settings fields."""
+        path = pathlib.Path(case)
+        if not path.suffix:
+            path = experiments_dir() / f"{case}.toml"
+        settings = CaseSettings.from_toml(path)
+        if overrides:
+            settings = settings.replace(**overrides)
+        return cls(settings)
+
+    @property
+    def bounds(self):
+        """(lower, upper): the scaled box, [0, 1] for every variable."""
+        return np.zeros(self.num_variables), np.ones(self.num_variables)
+
+    @property
+    def num_variables(self) -> int:
+        return 1 + 2 * NUM_CP
+
+    def initial_point(self) -> np.ndarray:
+        return self._x0.copy()
+
+    def physical_from_x(self, x) -> np.ndarray:
+        """(13,) physical values: rpm, chord_cp [m], twist_cp [rad]."""
+        return self._lower_phys + self._span_phys * np.asarray(x, dtype=np.float64)
+
+    def design_from_x(self, x) -> Design:
+        x = self._check_x(x)
+        p = self.physical_from_x(x)
+        return Design(rpm_to_omega(p[0]), p[1 : 1 + NUM_CP], p[1 + NUM_CP :], cp_radii=self._cp_radii)
+
+    def x_from_design(self, design: Design) -> np.ndarray:
+        p = np.concatenate([[float(omega_to_rpm(design.omega))], np.asarray(design.chord_cp),
+                            np.asarray(design.twist_cp)])
+        return (p - self._lower_phys) / self._span_phys
+
+    def _design_traced(self, x):
+        p = jnp.asarray(self._lower_phys) + jnp.asarray(self._span_phys) * x
+        return Design(rpm_to_omega(p[0]), p[1 : 1 + NUM_CP], p[1 + NUM_CP :], cp_radii=self._cp_radii)
+
+    def _check_x(self, x) -> np.ndarray:
+        try:
+            x = np.asarray(x, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError("x must be a numeric vector") from exc
+        if x.shape != (self.num_variables,):
+            raise ValueError(f"x must have shape ({self.num_variables},), got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"x must be finite, got {x}")
+        return x
+
+    # ---- the compiled function ---------------------------------------------------------
+    def _output_vector(self, x):
+        out = analyze(self._design_traced(x), self.settings, with_oaspl=self._with_oaspl)
+        return jnp.stack([out[k] for k in OUTPUT_NAMES])
+
+    def _outputs_and_jacobian_impl(self, x):
+        values, vjp = jax.vjp(self._output_vector, x)
+        jacobian = jax.vmap(vjp)(jnp.eye(values.shape[0]))[0]
+        return values, jacobian
+
+    def _evaluate_cached(self, x, need_jacobian: bool):
+        x = self._check_x(x)
+        c = self._cache
+        if c.x is None or not np.array_equal(c.x, x):
+            values, jac = self._outputs_and_jacobian(jnp.asarray(x))
+            values, jac = np.asarray(values), np.asarray(jac)
+            if not np.all(np.isfinite(values)) or not np.all(np.isfinite(jac)):
+                raise FloatingPointError(f"non-finite model output at x = {x.tolist()}: {values}")
+            self._cache = _Cache(x.copy(), values, jac)
+            self.num_evaluations += 1
+            self.num_gradient_evaluations += 1
+        return self._cache.values, self._cache.jacobian
+
+    def _outputs(self, x):
+        return self._evaluate_cached(x, need_jacobian=False)[0]
+
+    # ---- objective and constraints -----------------------------------------------------
+    def _assemble(self, values, jac):
+        v = dict(zip(OUTPUT_NAMES, values))
+        j = dict(zip(OUTPUT_NAMES, jac))
+        f, df = -v["efficiency"], -j["efficiency"]
+        g, dg = [], []
+        for name in self.constraint_names:
+            if name == "thrust":
+                g.append((v["thrust"] - self.thrust_target) / self.thrust_target)
+                dg.append(j["thrust"] / self.thrust_target)
+            elif name == "chord_concavity":
+                g.append(v["chord_curvature"])
+                dg.append(j["chord_curvature"])
+            elif name == "twist_concavity":
+                g.append(-v["twist_curvature"])
+                dg.append(-j["twist_curvature"])
+            elif name == "oaspl":
+                g.append(v["oaspl"] - self.oaspl_limit)
+                dg.append(j["oaspl"])
+        return float(f), np.asarray(g), np.asarray(df), np.asarray(dg)
+
+    def objective_and_constraints(self, x, gradients: bool = True):
+        """(f, g, df, dg): f scalar (minimized), g (m,), df (13,), dg (m, 13); df, dg None
+        when ``gradients`` is False. Feasible: g == 0 ("eq"), g <= 0 ("ineq")."""
+        values, jac = self._evaluate_cached(x, need_jacobian=gradients)
+        f, g, df, dg = self._assemble(values, jac)
+        return (f, g, df, dg) if gradients else (f, g, None, None)
+
+    def traced_objective_and_constraints(self, x):
+        """(f, g) as JAX values of a traced x: for optimizers that differentiate their own
+        merit function (the augmented Lagrangian). Same definitions as above."""
+        v = dict(zip(OUTPUT_NAMES, self._output_vector(x)))
+        g = []
+        for name in self.constraint_names:
+            if name == "thrust":
+                g.append((v["thrust"] - self.thrust_target) / self.thrust_target)
+            elif name == "chord_concavity":
+                g.append(v["chord_curvature"])
+            elif name == "twist_concavity":
+                g.append(-v["twist_curvature"])
+            elif name == "oaspl":
+                g.append(v["oaspl"] - self.oaspl_limit)
+        return -v["efficiency"], jnp.stack(g)
+
+    def evaluate(self, x) -> dict:
+        """Physical outputs at x: efficiency, thrust, torque, power, oaspl, curvature measures,
+        rpm, chord_cp, twist_cp, the constraint values and the objective."""
+        values, _ = self._evaluate_cached(x, need_jacobian=False)
+        out = dict(zip(OUTPUT_NAMES, values.tolist()))
+        if not self._with_oaspl:
+            out["oaspl"] = None
+        design = self.design_from_x(x)
+        f, g, _, _ = self._assemble(values, np.zeros((len(values), self.num_variables)))
+        out.update(rpm=float(omega_to_rpm(design.omega)), omega=float(design.omega),
+                   chord_cp=np.asarray(design.chord_cp).tolist(), twist_cp=np.asarray(design.twist_cp).tolist(),
+                   objective=f, constraints=dict(zip(self.constraint_names, g.tolist())))
+        return out
+
+    def details(self, x) -> dict:
+        """Per-station distributions (radii, chord, twist, Np, Tp, alpha, cl, cd, ...) at x.
+        Compiled on first use; for plots and reports, not for the optimizer."""
+        if self._details is None:
+            self._details = jax.jit(lambda xx: analyze(self._design_traced(xx), self.settings,
+                                                       with_oaspl=self._with_oaspl, details=True))
+        return {k: np.asarray(v) for k, v in self._details(jnp.asarray(self._check_x(x))).items()}
+
+    def summary(self, x) -> dict:
+        """The fields result.json reports for a design: rpm, efficiency, thrust, oaspl, cps."""
+        e = self.evaluate(x)
+        return {k: e[k] for k in ("rpm", "efficiency", "thrust", "torque", "oaspl", "chord_cp", "twist_cp")}
+
+
+def _initial_design(settings: CaseSettings) -> Design:
+    if settings.initial_design == "baseline":
+        base = baseline_design()
+        return Design(rpm_to_omega(settings.initial_rpm), base.chord_cp, base.twist_cp, base.cp_radii)
+    path = pathlib.Path(settings.initial_design)
+    if not path.is_file():
+        raise ValueError(f"initial_design: no result file at {str(path)!r}")
+    final = json.loads(path.read_text())["final"]
+    return Design(rpm_to_omega(final["rpm"]), final["chord_cp"], final["twist_cp"],
+                  TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS))
+
+
+def experiments_dir() -> pathlib.Path:
+    """The repository's experiments/ folder (configs of the study's cases)."""
+    return pathlib.Path(__file__).resolve().parents[1] / "experiments"

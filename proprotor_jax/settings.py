@@ -1,0 +1,134 @@
+"""Case settings: everything about a design study that is fixed while the optimizer runs.
+
+A :class:`CaseSettings` is a frozen, hashable dataclass (static under ``jit``): the model
+choice, the operating point, the air, the constraint switches, the microphone and the solver
+discretizations. The design (what is differentiated) lives separately in the design vector.
+
+``from_toml`` reads the experiment configs in ``experiments/`` (see ``experiments/case1.toml``
+for every key with its unit); unknown keys are an error so that a typo cannot be ignored.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import tomllib
+
+import numpy as np
+
+from .geometry import BASELINE_RPM
+
+INCH = 0.0254
+
+#: Study microphone, rotor frame, metres (docs/problem.md): (14.2572, 7.4590, 8.8894) R_tip.
+STUDY_MICROPHONE = (4.3456, 2.2735, 2.7095)
+
+
+@dataclasses.dataclass(frozen=True)
+class CaseSettings:
+    """Static description of one design case (SI units, angles in radians unless named _deg)."""
+
+    name: str = "case1"
+    description: str = ""
+    model: str = "bemt"  # "bemt" or "uvlm"
+    # operating point and air
+    v_inf: float = 0.11 * 340.294  # m/s, axial, toward the rotor
+    density: float = 1.225
+    speed_of_sound: float = 340.294
+    viscosity: float = 1.7894e-5
+    # design parameterization and bounds (physical units)
+    initial_rpm: float = BASELINE_RPM
+    initial_design: str = "baseline"  # "baseline" or a path to a result.json whose final design starts
+    num_stations: int = 20
+    rpm_bounds: tuple = (3000.0, 9000.0)
+    chord_bounds: tuple = (1.0 * INCH, 5.0 * INCH)  # m
+    twist_bounds_deg: tuple = (5.0, 85.0)
+    # constraints
+    thrust_target: float | None = None  # N; None: the initial design's thrust, same model
+    concavity: bool = False
+    acoustic: bool = False
+    oaspl_reduction_db: float = 4.0  # OASPL <= initial OASPL - this
+    ks_rho: float = 100.0  # KS parameter acting on normalized curvatures (see problem.py)
+    # acoustics
+    observer: tuple = STUDY_MICROPHONE  # m, rotor frame, position at t = 0
+    observer_moves_with_rotor: bool = True
+    track_oaspl: bool = True  # compute OASPL in every evaluation (for reports) if acoustics exists
+    # BEMT
+    mach_correction: bool = False
+    # UVLM
+    num_revolutions: int = 3
+    steps_per_revolution: int = 20
+    num_chordwise_panels: int = 4
+    wing: bool = False
+    wing_side: int = -1
+    # optimizer
+    method: str = "slsqp"
+    maxiter: int = 300
+    stationarity_tol: float = 1e-6
+    feasibility_tol: float = 1e-8
+
+    def __post_init__(self):
+        if self.model not in ("bemt", "uvlm"):
+            raise ValueError(f"model must be 'bemt' or 'uvlm', got {self.model!r}")
+        for name in ("v_inf", "density", "speed_of_sound", "viscosity", "initial_rpm", "ks_rho"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+        for name in ("rpm_bounds", "chord_bounds", "twist_bounds_deg"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ValueError(f"{name} must be (lower, upper) with lower < upper, got {(lo, hi)}")
+        if not self.rpm_bounds[0] > 0 or not self.chord_bounds[0] > 0:
+            raise ValueError("rpm_bounds and chord_bounds must be positive")
+        if not (self.rpm_bounds[0] <= self.initial_rpm <= self.rpm_bounds[1]):
+            raise ValueError(f"initial_rpm {self.initial_rpm} is outside rpm_bounds {self.rpm_bounds}")
+        if self.num_stations < 3:
+            raise ValueError(f"num_stations must be >= 3, got {self.num_stations}")
+        if self.thrust_target is not None and not self.thrust_target > 0:
+            raise ValueError(f"thrust_target must be > 0 N, got {self.thrust_target}")
+        if len(self.observer) != 3 or not all(math.isfinite(float(v)) for v in self.observer):
+            raise ValueError(f"observer must be 3 finite coordinates in metres, got {self.observer}")
+        if self.method not in ("slsqp", "auglag"):
+            raise ValueError(f"method must be 'slsqp' or 'auglag', got {self.method!r}")
+        if self.wing and self.model != "uvlm":
+            raise ValueError("wing = true needs model = 'uvlm'")
+        if self.wing_side not in (-1, 1):
+            raise ValueError(f"wing_side must be -1 or +1, got {self.wing_side}")
+
+    @property
+    def twist_bounds(self):
+        return tuple(np.deg2rad(self.twist_bounds_deg))
+
+    def replace(self, **changes) -> "CaseSettings":
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_toml(cls, path) -> "CaseSettings":
+        path = pathlib.Path(path)
+        if not path.is_file():
+            raise ValueError(f"config: no file at {str(path)!r}")
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"config: {str(path)!r} is not valid TOML: {exc}") from exc
+        flat = {}
+        for section, values in data.items():
+            if not isinstance(values, dict):
+                flat[section] = values
+                continue
+            for key, value in values.items():
+                flat[key] = value
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(flat) - known)
+        if unknown:
+            raise ValueError(f"config: unknown keys in {str(path)!r}: {unknown}")
+        for key in ("rpm_bounds", "chord_bounds", "twist_bounds_deg", "observer"):
+            if key in flat:
+                flat[key] = tuple(float(v) for v in flat[key])
+        init = flat.get("initial_design")
+        if init not in (None, "baseline"):
+            # relative paths in a config are relative to the config file
+            p = pathlib.Path(init)
+            flat["initial_design"] = str(p if p.is_absolute() else (path.parent / p).resolve())
+        return cls(**flat)
