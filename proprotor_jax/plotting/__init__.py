@@ -1,0 +1,1 @@
+"""Figures (matplotlib, Agg). Physics modules never import this package."""
