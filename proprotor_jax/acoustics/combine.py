@@ -1,0 +1,98 @@
+"""Combining many source histories on one uniform observer-time grid.
+
+Each compact source element has its own non-uniform reception-time grid. The common window
+``[t_start, t_start + period)`` starts at a smooth (KS) maximum of the sources' first reception
+times, so it is differentiable and lies inside every source's window from the start; the end of
+the window must not pass any source's last reception time. That is checked and returned as a
+margin (>= 0 means no extrapolation) instead of silently extrapolating (docs/physics.md §3).
+
+Interpolation is Akima (SciPy/FLOWMath-exact, the AcousticAnalogies.jl default) or linear.
+Thickness and loading are interpolated and summed separately.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from jax.scipy.special import logsumexp
+
+from ..spline import akima
+
+
+def ks_max(x, hardness, axis=None):
+    """Kreisselmeier-Steinhauser smooth maximum, max(x) <= KS <= max(x) + ln(n)/hardness.
+
+    ``KS = log(sum(exp(hardness x)))/hardness`` evaluated stably (max-shifted); the gradient is
+    the softmax weights, smooth where the hard max has kinks.
+    """
+    return logsumexp(hardness * jnp.asarray(x), axis=axis) / hardness
+
+
+def common_observer_times(t_first, period, num_times: int, hardness_times_period=30.0):
+    """Uniform observer grid ``t_start + (0..n-1) period/n`` [s].
+
+    Args:
+        t_first: (M,) first reception time of every source [s].
+        period: window length [s] (not end-inclusive).
+        num_times: n (static).
+        hardness_times_period: KS hardness in units of 1/period (30, as AcousticAnalogies.jl).
+    """
+    t_start = ks_max(t_first, hardness_times_period / period)
+    return t_start + jnp.arange(num_times) * (period / num_times)
+
+
+def _linear(x, y, xq):
+    idx = jnp.clip(jnp.searchsorted(x, xq, side="right") - 1, 0, x.shape[0] - 2)
+    w = (xq - x[idx]) / (x[idx + 1] - x[idx])
+    w = w.reshape(w.shape + (1,) * (y.ndim - 1))
+    return y[idx] * (1.0 - w) + y[idx + 1] * w
+
+
+def interpolate_sources(t_src, values, t_common, method="akima"):
+    """Sum over sources of each source's history interpolated onto ``t_common``.
+
+    Args:
+        t_src: (nt, M) reception times, increasing along axis 0 for every source [s].
+        values: (nt, M, k) per-source quantities (e.g. k = 2: thickness, loading).
+        t_common: (n,) common grid [s].
+        method: "akima" or "linear" (static).
+    Returns:
+        (n, k) summed interpolated values.
+    """
+    if method == "akima":
+        interp = akima
+    elif method == "linear":
+        interp = _linear
+    else:
+        raise ValueError(f"method must be 'akima' or 'linear', got {method!r}")
+    per_source = jax.vmap(lambda x, y: interp(x, y, t_common), in_axes=(1, 1))(t_src, values)
+    return jnp.sum(per_source, axis=0)
+
+
+def window_margin(t_src, t_common):
+    """Smallest distance [s] by which the grid stays inside every source's reception window.
+
+    ``min(t_common[0] - max first time, min last time - t_common[-1])``; negative means some
+    source would be extrapolated.
+    """
+    start = t_common[0] - jnp.max(t_src[0])
+    end = jnp.min(t_src[-1]) - t_common[-1]
+    return jnp.minimum(start, end)
+
+
+def combine(t_src, p_thickness, p_loading, period, num_times: int, method="akima",
+            hardness_times_period=30.0):
+    """Combine per-source histories (time on axis 0, sources on the other axes).
+
+    Returns ``(t_common (n,), p_thickness (n,), p_loading (n,), margin)``; ``margin`` is
+    :func:`window_margin` (>= 0 required: no extrapolation).
+    """
+    nt = t_src.shape[0]
+    ts = t_src.reshape(nt, -1)
+    vals = jnp.stack([p_thickness.reshape(nt, -1), p_loading.reshape(nt, -1)], axis=-1)
+    t_common = common_observer_times(ts[0], period, num_times, hardness_times_period)
+    out = interpolate_sources(ts, vals, t_common, method)
+    return t_common, out[:, 0], out[:, 1], window_margin(ts, t_common)
+
+
+__all__ = ["ks_max", "common_observer_times", "interpolate_sources", "window_margin", "combine"]
