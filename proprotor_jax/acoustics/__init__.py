@@ -30,6 +30,7 @@ from .rotor import (
     rotor_oaspl,
     steady_rotor_noise,
     unsteady_rotor_noise,
+    unsteady_rotor_oaspl,
 )
 from .sources import (
     SourceElements,
@@ -47,7 +48,7 @@ __all__ = [
     "P_REF", "a_weighting", "harmonic_spl", "mean_square", "oaspl", "oaspl_a_weighted",
     "oaspl_components", "spectrum", "spl_spectrum", "third_octave_bands", "third_octave_centres",
     "NoiseHistory", "directivity", "observer_arc", "resample_periodic_loads", "rotor_oaspl",
-    "steady_rotor_noise", "unsteady_rotor_noise",
+    "steady_rotor_noise", "unsteady_rotor_noise", "unsteady_rotor_oaspl",
     "SourceElements", "finite_difference_derivative", "fluid_loads_from_blade_loads",
     "fourier_weights", "periodic_akima", "rotor_source_elements",
 ]

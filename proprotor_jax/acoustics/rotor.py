@@ -352,6 +352,14 @@ def rotor_oaspl(rotor, Np, Tp, omega, v_inf, observer, air=Atmosphere(),
                                     air, area_per_chord2, **kw))
 
 
+def unsteady_rotor_oaspl(rotor, Np_t, Tp_t, omega, v_inf, observer, air=Atmosphere(),
+                         observer_moves_with_rotor=True, area_per_chord2=NACA0012_AREA_PER_CHORD2,
+                         **kw):
+    """OASPL [dB re 20 uPa] of :func:`unsteady_rotor_noise` (batched if observer is (M, 3))."""
+    return oaspl(unsteady_rotor_noise(rotor, Np_t, Tp_t, omega, v_inf, observer,
+                                      observer_moves_with_rotor, air, area_per_chord2, **kw))
+
+
 def observer_arc(radius, angles, plane="xy", centre=(0.0, 0.0, 0.0)):
     """(M, 3) observers on a circular arc [m] for directivity studies.
 
@@ -379,6 +387,7 @@ __all__ = [
     "steady_rotor_noise",
     "unsteady_rotor_noise",
     "rotor_oaspl",
+    "unsteady_rotor_oaspl",
     "resample_periodic_loads",
     "observer_arc",
     "directivity",
