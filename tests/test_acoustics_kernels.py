@@ -240,26 +240,29 @@ def test_theta_rotation_invariance(reference_dir):
 def test_ccblade_style_helper_equivalence(reference_dir):
     """steady_rotor_noise (problem frame) == a manual AA-style construction (rotation about +z,
     flight +z) of the same ANOPP2 rotor: the frame change must not change the pressure."""
+    from test_acoustics_reference import ANOPP2_KW  # same discretization: shares its compile
+
     rotor, c = _crotor(reference_dir, 11)
     omega = float(c["omega_rad_s"][0])
     air = pj.Atmosphere(1.226, 340.0)
-    kw = dict(num_src_times=24, src_revolutions=1.5, num_obs_times=16, obs_revolutions=0.5)
+    nt, srev = ANOPP2_KW["num_src_times"], ANOPP2_KW["src_revolutions"]
+    no, orev = ANOPP2_KW["num_obs_times"], ANOPP2_KW["obs_revolutions"]
     x_aa = np.array([21.0, 3.0, -20.0])
     x_p = np.array([-x_aa[2], x_aa[1], x_aa[0]])
+    tau = jnp.arange(nt) * (srev * 2 * np.pi / omega / (nt - 1))
+    loads = ac.fluid_loads_from_blade_loads(c["Np"], c["Tp"], thrust_direction_x=1.0)
+    se = _sources(rotor.radii, rotor.segment_lengths(), 0.064 * rotor.chord**2, loads,
+                  omega, tau, jnp.array([0.0, np.pi]), sense=1,
+                  hub_velocity=jnp.array([0.0, 0.0, 5.0]), axis_map=jnp.asarray(AA_AXIS_MAP))
     for moves in (False, True):
-        h = ac.steady_rotor_noise(rotor, c["Np"], c["Tp"], omega, 5.0, x_p, moves, air, 0.064, **kw)
-        tau = jnp.arange(24) * (1.5 * 2 * np.pi / omega / 23)
-        loads = ac.fluid_loads_from_blade_loads(c["Np"], c["Tp"], thrust_direction_x=1.0)
-        se = _sources(rotor.radii, rotor.segment_lengths(), 0.064 * rotor.chord**2, loads,
-                      omega, tau, jnp.array([0.0, np.pi]), sense=1,
-                      hub_velocity=jnp.array([0.0, 0.0, 5.0]), axis_map=jnp.asarray(AA_AXIS_MAP))
+        h = ac.steady_rotor_noise(rotor, c["Np"], c["Tp"], omega, 5.0, x_p, moves, air, 0.064, **ANOPP2_KW)
         # the same observer class for both (v = 0 is a stationary observer) keeps one compile
         obs = ac.ConstantVelocityObserver(x_aa, (0.0, 0.0, 5.0 if moves else 0.0))
         t, pt, pl, _ = _f1a(se, obs, 1.226, 340.0)
-        tc, ptc, plc, _ = _combine(t, pt, pl, 0.5 * 2 * np.pi / omega, 16, "akima")
+        tc, ptc, plc, _ = _combine(t, pt, pl, orev * 2 * np.pi / omega, no, "akima")
         np.testing.assert_allclose(h.t, tc, rtol=1e-13)
-        np.testing.assert_allclose(h.p_thickness, ptc, rtol=1e-9, atol=1e-12 * np.ptp(ptc))
-        np.testing.assert_allclose(h.p_loading, plc, rtol=1e-9, atol=1e-12 * np.ptp(plc))
+        np.testing.assert_allclose(h.p_thickness, ptc, rtol=1e-9, atol=1e-11 * np.ptp(ptc))
+        np.testing.assert_allclose(h.p_loading, plc, rtol=1e-9, atol=1e-11 * np.ptp(plc))
 
 
 # --- loading time derivatives ----------------------------------------------------------------

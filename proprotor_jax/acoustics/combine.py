@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.special import logsumexp
 
-from ..spline import akima
+from ..spline import akima_slopes, hermite_coefficients
 
 
 def ks_max(x, hardness, axis=None):
@@ -41,31 +41,49 @@ def common_observer_times(t_first, period, num_times: int, hardness_times_period
     return t_start + jnp.arange(num_times) * (period / num_times)
 
 
-def _linear(x, y, xq):
-    idx = jnp.clip(jnp.searchsorted(x, xq, side="right") - 1, 0, x.shape[0] - 2)
-    w = (xq - x[idx]) / (x[idx + 1] - x[idx])
-    w = w.reshape(w.shape + (1,) * (y.ndim - 1))
+def _uniform_grid_segments(x, t_start, dt, num_times: int):
+    """Segment index of every grid time ``t_start + q dt`` in the increasing knots ``x``.
+
+    Equivalent to ``searchsorted(x, t_q, side="right") - 1`` clipped to [0, len(x) - 2], but
+    O(len(x) + n): knot j is passed by grid times q >= ceil((x_j - t_start)/dt), so a scatter-add
+    of ones and a cumulative sum count the knots at or before each grid time. Integer-valued
+    (no gradient flows through it); a rounding tie at a knot picks a neighbouring segment, where
+    a C1 interpolant has the same value.
+    """
+    k = jnp.clip(jnp.ceil((x - t_start) / dt), 0, num_times).astype(jnp.int32)
+    counts = jnp.zeros(num_times + 1, jnp.int32).at[k].add(1)
+    return jnp.clip(jnp.cumsum(counts)[:num_times] - 1, 0, x.shape[0] - 2)
+
+
+def _interp_one(x, y, t_start, dt, num_times, method):
+    """One source: knots x (nt,), values y (nt, k) -> (n, k) on the uniform grid."""
+    idx = _uniform_grid_segments(x, t_start, dt, num_times)
+    tq = t_start + jnp.arange(num_times) * dt
+    s = (tq - x[idx])[:, None]
+    if method == "akima":
+        c = hermite_coefficients(x, y, akima_slopes(x, y))  # (nt-1, 4, k)
+        cc = c[idx]
+        return cc[:, 0] + s * (cc[:, 1] + s * (cc[:, 2] + s * cc[:, 3]))
+    w = s / (x[idx + 1] - x[idx])[:, None]
     return y[idx] * (1.0 - w) + y[idx + 1] * w
 
 
-def interpolate_sources(t_src, values, t_common, method="akima"):
-    """Sum over sources of each source's history interpolated onto ``t_common``.
+def interpolate_sources(t_src, values, t_start, dt, num_times: int, method="akima"):
+    """Sum over sources of each source's history interpolated onto a uniform grid.
 
     Args:
         t_src: (nt, M) reception times, increasing along axis 0 for every source [s].
         values: (nt, M, k) per-source quantities (e.g. k = 2: thickness, loading).
-        t_common: (n,) common grid [s].
-        method: "akima" or "linear" (static).
+        t_start, dt: first grid time and spacing [s]; num_times: n (static).
+        method: "akima" (SciPy/FLOWMath Akima, the AcousticAnalogies.jl default) or
+            "linear" (static).
     Returns:
-        (n, k) summed interpolated values.
+        (n, k) summed interpolated values on ``t_start + (0..n-1) dt``.
     """
-    if method == "akima":
-        interp = akima
-    elif method == "linear":
-        interp = _linear
-    else:
+    if method not in ("akima", "linear"):
         raise ValueError(f"method must be 'akima' or 'linear', got {method!r}")
-    per_source = jax.vmap(lambda x, y: interp(x, y, t_common), in_axes=(1, 1))(t_src, values)
+    per_source = jax.vmap(lambda x, y: _interp_one(x, y, t_start, dt, num_times, method),
+                          in_axes=(1, 1))(t_src, values)
     return jnp.sum(per_source, axis=0)
 
 
@@ -91,7 +109,7 @@ def combine(t_src, p_thickness, p_loading, period, num_times: int, method="akima
     ts = t_src.reshape(nt, -1)
     vals = jnp.stack([p_thickness.reshape(nt, -1), p_loading.reshape(nt, -1)], axis=-1)
     t_common = common_observer_times(ts[0], period, num_times, hardness_times_period)
-    out = interpolate_sources(ts, vals, t_common, method)
+    out = interpolate_sources(ts, vals, t_common[0], period / num_times, num_times, method)
     return t_common, out[:, 0], out[:, 1], window_margin(ts, t_common)
 
 
