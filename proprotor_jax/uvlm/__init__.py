@@ -1,0 +1,13 @@
+"""Unsteady vortex-lattice method with a free wake (rotor, wing, rotor + wing).
+
+Public entry points: :func:`simulate` (the time-marching run, jit-able and reverse
+differentiable), :class:`Wing`, :class:`Corrections`, :func:`steady_wing` (steady lattice for
+validation), and :mod:`.vtk` (ParaView export, kept apart from the physics). Frames and
+signs: docs/physics.md §0; the lattice conventions are in :mod:`.lattice`.
+"""
+
+from .corrections import Corrections
+from .lattice import Wing
+from .simulate import UVLMResult, simulate, steady_wing
+
+__all__ = ["simulate", "steady_wing", "Wing", "Corrections", "UVLMResult"]

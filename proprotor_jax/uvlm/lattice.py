@@ -1,0 +1,252 @@
+"""Vortex-ring lattices: rotor blades from a :class:`proprotor_jax.Rotor` and wings from sections.
+
+Frames (docs/physics.md §0): the rotor frame has x along the rotation axis, the free stream
+toward +x, rotation about -x, blade 1 along +y at t = 0. Blade k (0-based) sits at azimuth
+psi_k = Omega t + 2 pi k / B measured in the sense of rotation from +y: its points are
+R(psi_k) p with R(psi) the right-handed rotation by psi about -x (so +y turns toward -z).
+
+Lattice layout (Katz & Plotkin §13.9, as PteraSoftware): panels (m chordwise x n spanwise) on
+the camber surface (flat chord line here); panel corner rows i = 0..m from the leading to the
+trailing edge, columns j = 0..n along the span. Vortex ring (i, j) has its leading segment on
+its panel's 1/4-chord line and its aft segment on the next panel's 1/4-chord line; the last
+row's aft segment lies just behind the trailing edge, displaced along the local relative
+flow by ``te_offset`` (a fraction 0.25 of the distance travelled in one step, as
+PteraSoftware). Collocation points: panel 3/4-chord, mid-span. Ring corner order
+(i,j) -> (i,j+1) -> (i+1,j+1) -> (i+1,j); the normal (diagonal cross product) then points to
+the side that a positive ring circulation pushes the surface toward (lift / thrust side).
+
+Rotor blades: one strip per rotor station; the strip edges are ``rotor.segment_edges()``
+(hub, midpoints between stations, tip). Chord and twist at the edges are linear
+interpolations between neighbouring stations (linear extrapolation to hub and tip). The blade's
+1/4-chord line lies on the blade axis (the radial line), the chord is tilted by the twist from
+the plane of rotation, the leading edge ahead in the sense of rotation and toward -x.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+from .._validate import as_concrete_array
+from ..airfoil import Polar, naca0012
+
+
+class SurfaceGeometry(NamedTuple):
+    """Lattice geometry of one or several surfaces (leading batch dims ``...``).
+
+    ring_nodes: (..., m+1, n+1, 3) vortex-ring corners [m]; collocation: (..., m, n, 3);
+    normals: (..., m, n, 3) unit; areas: (..., m, n) panel areas [m^2].
+    """
+
+    ring_nodes: jnp.ndarray
+    collocation: jnp.ndarray
+    normals: jnp.ndarray
+    areas: jnp.ndarray
+
+
+def surface_from_panel_nodes(panel_nodes, te_offset) -> SurfaceGeometry:
+    """Ring lattice from panel corners (..., m+1, n+1, 3) and the trailing-edge offset
+    vectors (..., n+1, 3) [m] of the last ring row's aft segment."""
+    p = panel_nodes
+    quarter = p[..., :-1, :, :] + 0.25 * (p[..., 1:, :, :] - p[..., :-1, :, :])
+    te = p[..., -1:, :, :] + te_offset[..., None, :, :]
+    ring = jnp.concatenate([quarter, te], axis=-3)
+    three_q = p[..., :-1, :, :] + 0.75 * (p[..., 1:, :, :] - p[..., :-1, :, :])
+    colloc = 0.5 * (three_q[..., :, :-1, :] + three_q[..., :, 1:, :])
+    d1 = p[..., 1:, 1:, :] - p[..., :-1, :-1, :]
+    d2 = p[..., :-1, 1:, :] - p[..., 1:, :-1, :]
+    cr = jnp.cross(d1, d2)
+    norm = jnp.linalg.norm(cr, axis=-1)
+    return SurfaceGeometry(ring, colloc, cr / norm[..., None], 0.5 * norm)
+
+
+def ring_corners(ring_nodes):
+    """(..., m, n, 4, 3) ring corners in circulation order from nodes (..., m+1, n+1, 3)."""
+    a = ring_nodes[..., :-1, :-1, :]
+    b = ring_nodes[..., :-1, 1:, :]
+    c = ring_nodes[..., 1:, 1:, :]
+    d = ring_nodes[..., 1:, :-1, :]
+    return jnp.stack([a, b, c, d], axis=-2)
+
+
+# ---- rotor kinematics -----------------------------------------------------------------------
+def rotation_about_minus_x(psi):
+    """(..., 3, 3) rotation by ``psi`` [rad] about -x (right-handed): +y turns toward -z."""
+    c, s = jnp.cos(psi), jnp.sin(psi)
+    one, zero = jnp.ones_like(c), jnp.zeros_like(c)
+    return jnp.stack(
+        [
+            jnp.stack([one, zero, zero], -1),
+            jnp.stack([zero, c, s], -1),
+            jnp.stack([zero, -s, c], -1),
+        ],
+        -2,
+    )
+
+
+def rotor_body_velocity(points, omega):
+    """Velocity [m/s] of rotor points (..., 3) turning at ``omega`` [rad/s] about -x."""
+    # w x p with w = -omega x_hat: (0, omega p_z, -omega p_y)
+    zero = jnp.zeros_like(points[..., 0])
+    return jnp.stack([zero, omega * points[..., 2], -omega * points[..., 1]], -1)
+
+
+def blade_panel_nodes(rotor, num_chord: int):
+    """Panel corners (num_chord+1, n+1, 3) [m] of blade 1 at t = 0 (rotor frame).
+
+    Differentiable in ``rotor.chord``, ``rotor.twist`` and ``rotor.radii``.
+    """
+    radii = rotor.radii
+    edges = rotor.segment_edges()
+    n = radii.shape[0]
+    # Edge j lies between stations j-1 and j (edge 0 = hub and edge n = tip extrapolate).
+    idx = np.clip(np.arange(n + 1) - 1, 0, n - 2)
+    w = (edges - radii[idx]) / (radii[idx + 1] - radii[idx])
+    chord_e = rotor.chord[idx] + w * (rotor.chord[idx + 1] - rotor.chord[idx])
+    twist_e = rotor.twist[idx] + w * (rotor.twist[idx + 1] - rotor.twist[idx])
+    s = jnp.linspace(0.0, 1.0, num_chord + 1)
+    # LE -> TE direction for blade 1 at t = 0: (sin theta, 0, cos theta) (motion is toward -z).
+    direction = jnp.stack([jnp.sin(twist_e), jnp.zeros_like(twist_e), jnp.cos(twist_e)], -1)
+    axis = jnp.stack([jnp.zeros_like(edges), edges, jnp.zeros_like(edges)], -1)
+    offset = (s[:, None] - 0.25)[..., None] * (chord_e[None, :, None] * direction[None])
+    return axis[None] + offset
+
+
+def blade_strip_properties(rotor):
+    """(radii, widths, chord) of the blade strips: the rotor's stations and segment lengths."""
+    return rotor.radii, rotor.segment_lengths(), rotor.chord
+
+
+# ---- wings ------------------------------------------------------------------------------------
+class Wing(eqx.Module):
+    """A lifting surface through spanwise sections (OpenVSP / AeroSandbox style).
+
+    Args:
+        leading_edges: (K, 3) section leading-edge points [m] in the rotor frame, K >= 2,
+            ordered along the span. Internally the order is made +y-increasing so that the
+            lattice normal points to +z (lift side).
+        chords: (K,) streamwise section chords [m] > 0.
+        incidences: (K,) section incidence [rad], nose-up positive (lift toward +z for the
+            free stream toward +x); the section rotates about its leading edge, the chord line
+            lies in the x-z plane: LE -> TE direction (cos i, 0, -sin i).
+        num_span, num_chord: panels along the span (whole wing) and along the chord (static).
+        spacing: "uniform" or "cosine" spanwise panel spacing (static).
+        polar: section polar for the viscous strip correction (default NACA 0012).
+    """
+
+    leading_edges: jnp.ndarray
+    chords: jnp.ndarray
+    incidences: jnp.ndarray
+    polar: Polar
+    num_span: int = eqx.field(static=True)
+    num_chord: int = eqx.field(static=True)
+    spacing: str = eqx.field(static=True)
+
+    def __init__(self, leading_edges, chords, incidences, num_span=16, num_chord=4,
+                 spacing="uniform", polar=None):
+        for name, v in (("num_span", num_span), ("num_chord", num_chord)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if spacing not in ("uniform", "cosine"):
+            raise ValueError(f"spacing must be 'uniform' or 'cosine', got {spacing!r}")
+        le = jnp.asarray(leading_edges, dtype=jnp.float64)
+        ch = jnp.asarray(chords, dtype=jnp.float64)
+        inc = jnp.asarray(incidences, dtype=jnp.float64)
+        if le.ndim != 2 or le.shape[1] != 3 or le.shape[0] < 2:
+            raise ValueError(f"leading_edges must have shape (K, 3) with K >= 2, got {le.shape}")
+        k = le.shape[0]
+        if ch.shape != (k,):
+            raise ValueError(f"chords must have shape ({k},), got {ch.shape}")
+        if inc.shape != (k,):
+            raise ValueError(f"incidences must have shape ({k},), got {inc.shape}")
+        le_np = as_concrete_array(le, "leading_edges")
+        ch_np = as_concrete_array(ch, "chords")
+        inc_np = as_concrete_array(inc, "incidences")
+        for name, v in (("leading_edges", le_np), ("chords", ch_np), ("incidences", inc_np)):
+            if v is not None and not np.all(np.isfinite(v)):
+                raise ValueError(f"{name} must be finite, got {v}")
+        if ch_np is not None and not np.all(ch_np > 0):
+            raise ValueError(f"chords must be > 0, got {ch_np}")
+        if le_np is not None:
+            seg = np.linalg.norm(np.diff(le_np[:, 1:], axis=0), axis=1)
+            if not np.all(seg > 0):
+                raise ValueError("leading_edges: consecutive sections must differ in (y, z)")
+            if le_np[-1, 1] < le_np[0, 1]:
+                le, ch, inc = le[::-1], ch[::-1], inc[::-1]
+        if inc_np is not None and not np.all(np.abs(inc_np) < np.pi / 2):
+            raise ValueError(f"incidences must lie in (-pi/2, pi/2), got {inc_np}")
+        self.leading_edges, self.chords, self.incidences = le, ch, inc
+        self.num_span, self.num_chord, self.spacing = int(num_span), int(num_chord), spacing
+        self.polar = naca0012() if polar is None else polar
+        if not isinstance(self.polar, Polar):
+            raise ValueError(f"polar must be a proprotor_jax.Polar, got {type(self.polar)}")
+
+    @classmethod
+    def rectangle(cls, span, chord, incidence, tip_leading_edge=(0.0, 0.0, 0.0), side=-1,
+                  num_span=16, num_chord=4, spacing="uniform", polar=None) -> "Wing":
+        """A flat rectangular wing of ``span`` [m] and ``chord`` [m] at ``incidence`` [rad],
+        with one tip's leading edge at ``tip_leading_edge`` and the rest of the span on the
+        ``side`` (-1: -y, +1: +y). The study's case-6 wing: span 2 R, chord 0.919 R, 5 deg,
+        tip_leading_edge (R/4, 0, 0), side -1."""
+        if side not in (-1, 1):
+            raise ValueError(f"side must be -1 or +1, got {side!r}")
+        for name, v in (("span", span), ("chord", chord)):
+            if not np.isfinite(float(v)) or float(v) <= 0:
+                raise ValueError(f"{name} must be > 0, got {v!r}")
+        tip = np.asarray(tip_leading_edge, dtype=np.float64)
+        if tip.shape != (3,):
+            raise ValueError(f"tip_leading_edge must be a 3-vector, got shape {tip.shape}")
+        root = tip + np.array([0.0, side * float(span), 0.0])
+        return cls(leading_edges=np.stack([tip, root]), chords=[chord, chord],
+                   incidences=[incidence, incidence], num_span=num_span, num_chord=num_chord,
+                   spacing=spacing, polar=polar)
+
+    def _span_fractions(self):
+        t = np.linspace(0.0, 1.0, self.num_span + 1)
+        if self.spacing == "cosine":
+            t = 0.5 * (1.0 - np.cos(np.pi * t))
+        return t
+
+    def _section_values(self):
+        """Leading edge, chord, incidence at the spanwise panel edges (piecewise linear in
+        the arc length of the leading-edge polyline's (y, z) projection)."""
+        le = self.leading_edges
+        seg = jnp.linalg.norm(jnp.diff(le[:, 1:], axis=0), axis=1)
+        arc = jnp.concatenate([jnp.zeros(1), jnp.cumsum(seg)])
+        s = jnp.asarray(self._span_fractions()) * arc[-1]
+        interp = lambda v: jnp.interp(s, arc, v)  # noqa: E731
+        le_e = jnp.stack([interp(le[:, d]) for d in range(3)], -1)
+        return le_e, interp(self.chords), interp(self.incidences)
+
+    def panel_nodes(self):
+        """Panel corners (num_chord+1, num_span+1, 3) [m] in the rotor frame."""
+        le_e, c_e, i_e = self._section_values()
+        s = jnp.linspace(0.0, 1.0, self.num_chord + 1)
+        direction = jnp.stack([jnp.cos(i_e), jnp.zeros_like(i_e), -jnp.sin(i_e)], -1)
+        return le_e[None] + s[:, None, None] * (c_e[None, :, None] * direction[None])
+
+    def strip_properties(self):
+        """(widths (n,), chords (n,)) of the spanwise strips [m]."""
+        le_e, c_e, _ = self._section_values()
+        widths = jnp.linalg.norm(jnp.diff(le_e[:, 1:], axis=0), axis=1)
+        return widths, 0.5 * (c_e[1:] + c_e[:-1])
+
+    def planform_area(self):
+        """Projected planform area S [m^2] (sum of strip width x mean chord)."""
+        w, c = self.strip_properties()
+        return jnp.sum(w * c)
+
+
+__all__ = [
+    "SurfaceGeometry",
+    "surface_from_panel_nodes",
+    "ring_corners",
+    "rotation_about_minus_x",
+    "rotor_body_velocity",
+    "blade_panel_nodes",
+    "blade_strip_properties",
+    "Wing",
+]

@@ -1,0 +1,562 @@
+"""``pj.uvlm.simulate``: the unsteady vortex-lattice run of a rotor, a wing, or both.
+
+A pure function of its array inputs (rotor chord/twist/radii, omega, v_inf, air, wing
+geometry): jit-able and reverse-differentiable. Counts (revolutions, steps, panels, chunks) are
+static Python integers. The time loop is ``lax.scan`` over :func:`step.make_step`; the wake
+capacity is preallocated per *chunk* of steps (a few static sizes instead of one size for the
+whole run: the all-pairs free-wake cost grows with the square of the wake size, and a chunk
+only pays for the rows it can hold), and wakes are padded between chunks.
+
+Start-up (rotor): by default a prescribed helical wake of ``initial_wake_revolutions`` (1)
+revolution is laid behind each blade at t = 0 (pitch from the free stream plus the momentum
+induced velocity of a first estimate of the thrust), and the bound circulation at t = 0 is
+the steady solution with that wake (Kutta: every initial wake ring carries its column's
+trailing-edge circulation). The run then starts without the impulsive apparent-mass spike
+and the starting vortex already lies one revolution downstream, so the last revolution is
+periodic. ``initial_wake="none"`` gives the classical impulsive start (used for the wing
+validation).
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._validate import as_concrete_array, is_concrete
+from ..atmosphere import Atmosphere
+from ..geometry import Rotor
+from .corrections import Corrections
+from .kernel import induced_velocity, ring_influence
+from .lattice import (
+    SurfaceGeometry,
+    Wing,
+    blade_panel_nodes,
+    ring_corners,
+    rotation_about_minus_x,
+    rotor_body_velocity,
+    surface_from_panel_nodes,
+)
+from .step import RotorGroup, StepContext, WingGroup, influence_matrix, make_step
+from .wake import (
+    WakeState,
+    core_law,
+    flat_wake_nodes,
+    grid_segment_strengths,
+    grid_segments,
+    helical_wake_nodes,
+    pad_wake,
+    truncate_wake,
+)
+
+X_HAT = jnp.array([1.0, 0.0, 0.0])
+
+
+class UVLMResult(eqx.Module):
+    """Time histories of a UVLM run (rotor frame, SI units).
+
+    Fields (N = number of steps):
+        time: (N,) [s], t_n = n dt (loads at t_n).
+        thrust, torque: (N,) rotor thrust [N] (toward -x) and shaft torque [N m] (> 0 opposes
+            rotation), sum over blades; T = sum Np dr, Q = sum Tp r dr over the strips (midpoint
+            rule with the rotor's segment lengths). Zeros without a rotor.
+        Np, Tp: (N, B, n) per unit span, per blade, on the blade [N/m]; blade k at azimuth
+            Omega t + 2 pi k / B from +y in the sense of rotation.
+        rotor_cl: (N, S, n) strip lift coefficient of the stored blades (S = 1 when symmetric).
+        wing_lift_coefficient, wing_drag_coefficient: (N,) L/(q S) with L along +z and D along
+            +x, q = rho V^2 / 2, S the planform area. Zeros without a wing.
+        wing_strip_force: (N, n_w, 3) [N] corrected strip forces on the wing.
+        omega, v_inf: the operating point.
+        snapshots: tuple of (step, [WakeState per group], [ring nodes per group]) at the
+            requested ``snapshot_steps`` (state at the start of that step), for VTK export.
+    """
+
+    time: jnp.ndarray
+    thrust: jnp.ndarray
+    torque: jnp.ndarray
+    Np: jnp.ndarray
+    Tp: jnp.ndarray
+    rotor_cl: jnp.ndarray
+    wing_lift_coefficient: jnp.ndarray
+    wing_drag_coefficient: jnp.ndarray
+    wing_strip_force: jnp.ndarray
+    omega: jnp.ndarray
+    v_inf: jnp.ndarray
+    snapshots: tuple
+    steps_per_revolution: int = eqx.field(static=True)
+    num_blades: int = eqx.field(static=True)
+
+    # ---- last-revolution statistics (what the design problem uses) ----
+    def _last(self, x):
+        s = self.steps_per_revolution
+        if s <= 0:
+            raise ValueError("last-revolution statistics need a rotor run")
+        return x[-s:]
+
+    @property
+    def mean_thrust_last_revolution(self):
+        return jnp.mean(self._last(self.thrust))
+
+    @property
+    def mean_torque_last_revolution(self):
+        return jnp.mean(self._last(self.torque))
+
+    @property
+    def efficiency_last_revolution(self):
+        """eta = T V / (Q Omega) from the last-revolution means (0 for T <= 0)."""
+        t, q = self.mean_thrust_last_revolution, self.mean_torque_last_revolution
+        eta = t * self.v_inf / (q * self.omega)
+        return jnp.where(t > 0, eta, 0.0)
+
+    def last_revolution_loads(self):
+        """(Np, Tp), each (steps_per_revolution, B, n): the periodic part for the acoustics."""
+        return self._last(self.Np), self._last(self.Tp)
+
+    def periodicity(self):
+        """Relative periodicity measures of the thrust (NumPy floats):
+
+        - ``blade_passage``: max |T(t + T_rev/B) - T(t)| / mean T over the last revolution, with
+          T(t + T_rev/B) from periodic linear interpolation of the last revolution on the
+          step grid when steps_per_revolution / B is not an integer (for an isolated rotor in
+          axial flow this is its unsteadiness; the flow is steady in the blade frame);
+        - ``revolution``: max |T(t) - T(t - T_rev)| / mean T, last vs previous revolution;
+        - ``range``: (max - min) / mean of T over the last revolution.
+        """
+        s, b = self.steps_per_revolution, self.num_blades
+        t = np.asarray(self.thrust)
+        last = t[-s:]
+        mean = abs(np.mean(last))
+        shift = s / b
+        idx = np.arange(s) + shift
+        lo = np.floor(idx).astype(int)
+        w = idx - lo
+        shifted = (1 - w) * last[lo % s] + w * last[(lo + 1) % s]
+        out = dict(blade_passage=float(np.max(np.abs(shifted - last)) / mean),
+                   range=float((last.max() - last.min()) / mean))
+        if t.shape[0] >= 2 * s:
+            out["revolution"] = float(np.max(np.abs(last - t[-2 * s:-s])) / mean)
+        return out
+
+
+# ---- input checks (before any tracing) ---------------------------------------------------
+def _check_count(value, name, minimum=1):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _check_scalar(value, name, lo=None, lo_open=True, hi=None):
+    arr = as_concrete_array(value, name)
+    if arr is None:
+        return
+    if arr.size != 1 or not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be a finite scalar, got {value!r}")
+    v = float(arr)
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {v}")
+    if hi is not None and v > hi:
+        raise ValueError(f"{name} must be <= {hi}, got {v}")
+
+
+def _check_wing_clear_of_rotor(wing: Wing, rotor: Rotor, num_chord):
+    if not (is_concrete(wing) and is_concrete((rotor.radii, rotor.chord, rotor.twist))):
+        return
+    blade = np.asarray(blade_panel_nodes(rotor, num_chord))
+    x_min, x_max = blade[..., 0].min(), blade[..., 0].max()
+    nodes = np.asarray(wing.panel_nodes())
+    rad = np.hypot(nodes[..., 1], nodes[..., 2])
+    inside = (rad <= float(rotor.tip_radius)) & (nodes[..., 0] <= x_max) & (nodes[..., 0] >= x_min - 1e-12)
+    if np.any(inside):
+        raise ValueError(
+            "wing: the wing lattice intersects the rotor's swept volume "
+            f"(blade x range [{x_min:.4g}, {x_max:.4g}] m within radius {float(rotor.tip_radius):.4g} m)"
+        )
+
+
+# ---- the initial (steady, prescribed-wake) solution ------------------------------------------
+def _strip_influence(targets, normals, group, wake_nodes, num_rows, core2_rows):
+    """Normal velocity at targets per unit circulation of each wake column (all of its first
+    ``num_rows`` rings): (N, S*n). ``core2_rows``: (num_rows+1,) squared core per node row."""
+    nodes = wake_nodes[:, : num_rows + 1]
+    corners = ring_corners(nodes)  # (S, R, n, 4, 3)
+    s, r, n = corners.shape[:3]
+    c_front, c_back = core2_rows[:-1], core2_rows[1:]
+    c_side = 0.5 * (c_front + c_back)
+    ring_core = jnp.stack([c_front, c_side, c_back, c_side], -1)  # (R, 4)
+    ring_core = jnp.broadcast_to(ring_core[None, :, None], (s, r, n, 4)).reshape(-1, 4)
+    k = group.images.shape[0]
+    allc = jnp.einsum("kij,rcj->krci", group.images, corners.reshape(-1, 4, 3)).reshape(-1, 4, 3)
+    allcore = jnp.tile(ring_core, (k, 1))
+    vel = ring_influence(targets, allc, allcore).reshape(targets.shape[0], k, s, r, n, 3)
+    vel = vel.sum(axis=(1, 3)).reshape(targets.shape[0], s * n, 3)
+    return jnp.einsum("nck,nk->nc", vel, normals)
+
+
+def _steady_initial(groups, geoms, wakes0, num_rows, dt, bound_core2, core_radius, nu):
+    """Bound strengths at t = 0 with a prescribed wake of ``num_rows`` rings whose columns carry
+    their trailing-edge circulation. Returns per-group (S, m, n) strengths."""
+    colls = [g_.collocation.reshape(-1, 3) for g_ in geoms]
+    norms = [g_.normals.reshape(-1, 3) for g_ in geoms]
+    targets, normals = jnp.concatenate(colls), jnp.concatenate(norms)
+    blocks = [influence_matrix(targets, normals, g, geo, bound_core2) for g, geo in zip(groups, geoms)]
+    a = jnp.concatenate(blocks, axis=1)
+    rhs = jnp.concatenate([
+        -jnp.sum(g.kinematic(geo.collocation, 0.0) * geo.normals, axis=-1).reshape(-1)
+        for g, geo in zip(groups, geoms)])
+    if num_rows > 0:
+        ages = jnp.arange(num_rows + 1) * dt
+        core2_rows = core_radius**2 + 4.0 * 1.25643 * nu * ages
+        offset = 0
+        for g, w in zip(groups, wakes0):
+            infl = _strip_influence(targets, normals, g, w.nodes, num_rows, core2_rows)  # (N, S*n)
+            s, m, n = g.num_stored, g.m, g.n
+            te_idx = offset + (np.arange(s)[:, None] * m * n + (m - 1) * n + np.arange(n)[None]).reshape(-1)
+            a = a.at[:, te_idx].add(infl)
+            offset += s * m * n
+    gam = jnp.linalg.solve(a, rhs)
+    out, off = [], 0
+    for g in groups:
+        cnt = g.num_stored * g.m * g.n
+        out.append(gam[off:off + cnt].reshape(g.num_stored, g.m, g.n))
+        off += cnt
+    return out
+
+
+def _chunk_bounds(num_steps, num_chunks, snapshot_steps):
+    cuts = {int(round(num_steps * (c + 1) / num_chunks)) for c in range(num_chunks)}
+    cuts |= {int(s) for s in snapshot_steps if 0 < s < num_steps}
+    cuts = sorted(c for c in cuts if 0 < c <= num_steps)
+    if cuts[-1] != num_steps:
+        cuts.append(num_steps)
+    return cuts
+
+
+def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air: Atmosphere | None = None,
+             omega=None, num_revolutions: int = 3, steps_per_revolution: int = 20,
+             num_steps: int | None = None, dt=None, num_chord: int = 4,
+             corrections: Corrections | None = None, free_wake: bool = True,
+             wake_velocity: str = "full", initial_wake: str | None = None,
+             initial_wake_revolutions: float = 1.0, core_radius=None, bound_core_radius=None,
+             squire: float = 1e-4, trailing_edge_offset: float = 0.25, symmetry: bool | None = None,
+             wake_chunks: int | None = None, max_wake_rows: int | None = None, plunge=None,
+             start_azimuth: float = 0.0, block: int = 64, snapshot_steps=()) -> UVLMResult:
+    """Unsteady vortex-lattice simulation of a rotor, a wing, or a rotor with a wing.
+
+    Args:
+        rotor: :class:`proprotor_jax.Rotor` (flat chord-line blades, one strip per station,
+            ``num_chord`` chordwise panels; precone must be 0).
+        wing: :class:`Wing` (fixed in the rotor frame; ``plunge=(h0 [m], w [rad/s])`` makes it
+            plunge as z = h0 sin(w t)).
+        v_inf: free-stream speed [m/s] along +x (the rotation axis).
+        air: :class:`proprotor_jax.Atmosphere` (default ISA sea level).
+        omega: rotation rate [rad/s] (rotor runs).
+        num_revolutions, steps_per_revolution: rotor run length; dt = 2 pi / (omega * spr).
+        num_steps, dt: run length and step [s] for a wing alone.
+        corrections: :class:`Corrections` (default: Prandtl-Glauert, viscous strip drag and the
+            stall limiter all on; ``Corrections.none()`` for the potential-flow lattice).
+        free_wake: convect the wake with the induced velocity (False: with the free stream, or
+            for a rotor with the free stream plus the initial momentum estimate, a rigid helix).
+        wake_velocity: "full" or "axial" (keep only the x component of the induced velocity in
+            the convection, VSPAERO's robust rotor option).
+        initial_wake: "helix" (rotor default: prescribed initial wake, see module docs) or
+            "none" (impulsive start; wing-alone default).
+        initial_wake_revolutions: length of the initial wake (rotor revolutions).
+        core_radius: initial core radius rc0 [m] of wake segments (and of bound segments seen
+            by wake nodes); default 0.03 x the mean chord (as PteraSoftware).
+        bound_core_radius: core radius [m] of bound segments for the influence matrix and the
+            loads; default = core_radius.
+        squire: Squire's parameter a1 in rc^2 = rc0^2 + 4 * 1.25643 (nu + a1 |Gamma|) age.
+        trailing_edge_offset: the last ring's aft segment lies this fraction of the step's
+            travel behind the trailing edge (0.25 as PteraSoftware; K&P use 0.2-0.3).
+        symmetry: use the B-fold symmetry of an isolated rotor (default: when there is no wing).
+        wake_chunks: number of static wake capacities (default 3, fewer for short runs).
+        max_wake_rows: keep at most this many wake ring rows per surface (oldest dropped).
+        start_azimuth: azimuth [rad] of blade 1 at t = 0 (0: along +y).
+        block: target block size of the Biot-Savart kernel.
+        snapshot_steps: static step indices at which to keep the wake (for :mod:`.vtk`).
+
+    Returns:
+        :class:`UVLMResult`.
+
+    Raises ValueError (before tracing) for bad counts, ranges and geometry.
+    """
+    # ---- validation ----
+    if rotor is None and wing is None:
+        raise ValueError("rotor and wing: give at least one of them")
+    if rotor is not None and not isinstance(rotor, Rotor):
+        raise ValueError(f"rotor must be a proprotor_jax.Rotor, got {type(rotor)}")
+    if wing is not None and not isinstance(wing, Wing):
+        raise ValueError(f"wing must be a proprotor_jax.uvlm.Wing, got {type(wing)}")
+    air = Atmosphere() if air is None else air
+    if not isinstance(air, Atmosphere):
+        raise ValueError(f"air must be a proprotor_jax.Atmosphere, got {type(air)}")
+    corrections = Corrections() if corrections is None else corrections
+    if not isinstance(corrections, Corrections):
+        raise ValueError(f"corrections must be a proprotor_jax.uvlm.Corrections, got {type(corrections)}")
+    num_chord = _check_count(num_chord, "num_chord")
+    block = _check_count(block, "block")
+    if wake_velocity not in ("full", "axial"):
+        raise ValueError(f"wake_velocity must be 'full' or 'axial', got {wake_velocity!r}")
+    _check_scalar(squire, "squire", lo=0.0, lo_open=False, hi=1.0)
+    _check_scalar(trailing_edge_offset, "trailing_edge_offset", lo=0.0, hi=1.0)
+    if core_radius is not None:
+        _check_scalar(core_radius, "core_radius", lo=0.0)
+    if bound_core_radius is not None:
+        _check_scalar(bound_core_radius, "bound_core_radius", lo=0.0)
+    if not (isinstance(initial_wake_revolutions, (int, float, np.floating, np.integer))
+            and np.isfinite(initial_wake_revolutions) and initial_wake_revolutions >= 0):
+        raise ValueError(f"initial_wake_revolutions must be a finite number >= 0, got {initial_wake_revolutions!r}")
+    if max_wake_rows is not None:
+        max_wake_rows = _check_count(max_wake_rows, "max_wake_rows")
+    if plunge is not None:
+        if wing is None:
+            raise ValueError("plunge: needs a wing")
+        if len(plunge) != 2:
+            raise ValueError(f"plunge must be (amplitude [m], angular frequency [rad/s]), got {plunge!r}")
+        _check_scalar(plunge[1], "plunge frequency", lo=0.0, lo_open=False)
+        _check_scalar(plunge[0], "plunge amplitude")
+    if rotor is not None:
+        if omega is None:
+            raise ValueError("omega: a rotor run needs the rotation rate [rad/s]")
+        _check_scalar(omega, "omega", lo=0.0)
+        _check_scalar(v_inf, "v_inf", lo=0.0, lo_open=False)
+        num_revolutions = _check_count(num_revolutions, "num_revolutions")
+        steps_per_revolution = _check_count(steps_per_revolution, "steps_per_revolution", 3)
+        if num_steps is not None or dt is not None:
+            raise ValueError("num_steps, dt: for a rotor run give num_revolutions and steps_per_revolution")
+        p = as_concrete_array(rotor.precone, "precone")
+        if p is not None and float(p) != 0.0:
+            raise ValueError("rotor.precone: the UVLM lattice supports precone = 0 only")
+        om, vv = as_concrete_array(omega, "omega"), as_concrete_array(v_inf, "v_inf")
+        rt = as_concrete_array(rotor.tip_radius, "tip_radius")
+        if om is not None and vv is not None and rt is not None:
+            mtip = math.hypot(float(om) * float(rt), float(vv)) / float(np.asarray(air.speed_of_sound))
+            if mtip >= 0.95:
+                raise ValueError(f"omega, v_inf: helical tip Mach {mtip:.3f} >= 0.95 (subsonic lattice only)")
+        num_steps = num_revolutions * steps_per_revolution
+        dt = 2.0 * jnp.pi / (jnp.asarray(omega, dtype=jnp.float64) * steps_per_revolution)
+        if wing is not None:
+            if symmetry:
+                raise ValueError("symmetry: the B-fold rotor symmetry does not hold with a wing")
+            _check_wing_clear_of_rotor(wing, rotor, num_chord)
+        symmetric = (wing is None) if symmetry is None else bool(symmetry)
+        initial_wake = "helix" if initial_wake is None else initial_wake
+    else:
+        _check_scalar(v_inf, "v_inf", lo=0.0)
+        if num_steps is None or dt is None:
+            raise ValueError("num_steps, dt: a wing-alone run needs both")
+        num_steps = _check_count(num_steps, "num_steps")
+        _check_scalar(dt, "dt", lo=0.0)
+        steps_per_revolution = 0
+        symmetric = False
+        initial_wake = "none" if initial_wake is None else initial_wake
+    if initial_wake not in ("helix", "none"):
+        raise ValueError(f"initial_wake must be 'helix' or 'none', got {initial_wake!r}")
+    for s in snapshot_steps:
+        _check_count(s, "snapshot_steps entry", 0)
+    wake_chunks = min(3, num_steps) if wake_chunks is None else _check_count(wake_chunks, "wake_chunks")
+    wake_chunks = min(wake_chunks, num_steps)
+
+    v_inf = jnp.asarray(v_inf, dtype=jnp.float64)
+    dt = jnp.asarray(dt, dtype=jnp.float64)
+    nu = air.viscosity / air.density
+    if core_radius is None:
+        ref_chord = jnp.mean(rotor.chord) if rotor is not None else jnp.mean(wing.chords)
+        core_radius = 0.03 * ref_chord
+    bound_core_radius = core_radius if bound_core_radius is None else bound_core_radius
+    bound_core2 = jnp.asarray(bound_core_radius, dtype=jnp.float64) ** 2
+    core2_fn = core_law(core_radius, nu, squire)
+
+    # ---- groups ----
+    groups = []
+    num_initial = 0
+    if rotor is not None:
+        omega = jnp.asarray(omega, dtype=jnp.float64)
+        panel = blade_panel_nodes(rotor, num_chord)
+        te = panel[-1]
+        v_rel_te = v_inf * X_HAT - rotor_body_velocity(te, omega)
+        ref = surface_from_panel_nodes(panel, trailing_edge_offset * dt * v_rel_te)
+
+        def coeffs(alpha, re):
+            cl, cd = rotor.section_coefficients(alpha.T, re.T)
+            return cl.T, cd.T
+
+        def max_lift(re):
+            return rotor.max_lift(re.T).T
+
+        groups.append(RotorGroup(ref, rotor.num_blades, symmetric, omega, v_inf,
+                                 (rotor.radii, rotor.segment_lengths(), rotor.chord), coeffs, max_lift,
+                                 start_azimuth))
+        if initial_wake == "helix":
+            num_initial = int(round(initial_wake_revolutions * steps_per_revolution))
+    if wing is not None:
+        panel = wing.panel_nodes()
+        offset = trailing_edge_offset * dt * v_inf * jnp.broadcast_to(X_HAT, panel[-1].shape)
+        ref = surface_from_panel_nodes(panel, offset)
+        groups.append(WingGroup(ref, v_inf, wing.strip_properties(),
+                                lambda a, r: wing.polar(a, r), lambda r: wing.polar.max_lift(r), plunge))
+        if rotor is None and initial_wake == "helix":
+            raise ValueError("initial_wake: 'helix' needs a rotor")
+    if max_wake_rows is not None:
+        num_initial = min(num_initial, max_wake_rows)
+
+    bounds = _chunk_bounds(num_steps, wake_chunks, snapshot_steps)
+
+    def capacity(end):
+        cap = num_initial + end
+        return cap if max_wake_rows is None else min(cap, max_wake_rows)
+
+    # ---- initial wake geometry and strengths ----
+    geoms0 = [g.geometry(0.0) for g in groups]
+    cap0 = capacity(bounds[0])
+
+    def initial_wakes(axial_extra):
+        out = []
+        for g, geo in zip(groups, geoms0):
+            te_line = geo.ring_nodes[:, -1]
+            if g.kind == "rotor":
+                nodes = jax.vmap(lambda tl: helical_wake_nodes(
+                    tl, 0.0, g.omega, v_inf + axial_extra, dt, cap0, rotation_about_minus_x))(te_line)
+            else:
+                nodes = jax.vmap(lambda tl: flat_wake_nodes(tl, jnp.maximum(v_inf, 1e-3), dt, cap0))(te_line)
+            out.append(WakeState(nodes, jnp.zeros((g.num_stored, cap0, g.n))))
+        return out
+
+    induced_axial = jnp.zeros(())
+    if num_initial > 0:
+        wakes0 = initial_wakes(0.0)
+        gam0 = _steady_initial(groups, geoms0, wakes0, num_initial, dt, bound_core2, core_radius, nu)
+        if rotor is not None:
+            # momentum estimate of the mean induced velocity from a first thrust estimate
+            # (Kutta-Joukowski with the blade speed: dT = rho Gamma Omega r dr per blade)
+            g = groups[0]
+            gam_te = gam0[0][:, -1, :]
+            thrust = rotor.num_blades / g.num_stored * jnp.sum(
+                air.density * gam_te * omega * rotor.radii * rotor.segment_lengths())
+            area = jnp.pi * rotor.tip_radius**2
+            induced_axial = 0.5 * (-v_inf + jnp.sqrt(v_inf**2 + 2.0 * jnp.maximum(thrust, 0.0) / (air.density * area)))
+            wakes0 = initial_wakes(induced_axial)
+            gam0 = _steady_initial(groups, geoms0, wakes0, num_initial, dt, bound_core2, core_radius, nu)
+        wakes0 = [WakeState(w.nodes, w.gamma.at[:, :num_initial].set(
+            jnp.broadcast_to(gm[:, -1, None, :], (g.num_stored, num_initial, g.n))))
+            for g, w, gm in zip(groups, wakes0, gam0)]
+    else:
+        wakes0 = initial_wakes(0.0)
+        gam0 = [jnp.zeros((g.num_stored, g.m, g.n)) for g in groups]
+
+    # ---- constant blocks, factored once ----
+    lus = []
+    for g, geo in zip(groups, geoms0):
+        a = influence_matrix(geo.collocation.reshape(-1, 3), geo.normals.reshape(-1, 3), g, geo, bound_core2)
+        lus.append(jax.scipy.linalg.lu_factor(a))
+    prescribed = [(v_inf + induced_axial) if g.kind == "rotor" else v_inf for g in groups]
+    ctx = StepContext(groups, dt, air, corrections, core2_fn, bound_core2,
+                      jnp.asarray(core_radius, dtype=jnp.float64) ** 2, free_wake,
+                      wake_velocity == "axial", prescribed, lus, block)
+
+    # ---- march, chunk by chunk ----
+    carry = (tuple(wakes0), tuple(gam0), jnp.zeros((), dtype=jnp.float64))
+    outs, snapshots, start = [], [], 0
+    snap = set(int(s) for s in snapshot_steps)
+    if 0 in snap:
+        snapshots.append((0, list(carry[0]), [geo.ring_nodes for geo in geoms0]))
+    for end in bounds:
+        cap = capacity(end)
+        wakes = tuple(pad_wake(w, cap - w.gamma.shape[1]) if cap > w.gamma.shape[1]
+                      else truncate_wake(w, cap) for w in carry[0])
+        carry = (wakes, carry[1], carry[2])
+        step = make_step(ctx, [cap] * len(groups))
+        carry, out = jax.lax.scan(step, carry, None, length=end - start)
+        outs.append(out)
+        if end in snap:
+            snapshots.append((end, list(carry[0]), [g.geometry(carry[2]).ring_nodes for g in groups]))
+        start = end
+    out = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *outs)
+
+    n = num_steps
+    time = jnp.arange(n) * dt
+    zeros = jnp.zeros(n)
+    if rotor is not None:
+        thrust, torque, Np, Tp, rcl = out["thrust"], out["torque"], out["Np"], out["Tp"], out["rotor_cl"]
+        num_blades = rotor.num_blades
+    else:
+        thrust, torque = zeros, zeros
+        Np = Tp = rcl = jnp.zeros((n, 0, 0))
+        num_blades = 0
+    if wing is not None:
+        q_s = 0.5 * air.density * v_inf**2 * wing.planform_area()
+        cl_w = out["wing_force"][:, 2] / q_s
+        cd_w = out["wing_force"][:, 0] / q_s
+        wsf = out["wing_strip_force"]
+    else:
+        cl_w = cd_w = zeros
+        wsf = jnp.zeros((n, 0, 3))
+    return UVLMResult(time=time, thrust=thrust, torque=torque, Np=Np, Tp=Tp, rotor_cl=rcl,
+                      wing_lift_coefficient=cl_w, wing_drag_coefficient=cd_w, wing_strip_force=wsf,
+                      omega=jnp.asarray(omega if omega is not None else 0.0, dtype=jnp.float64),
+                      v_inf=v_inf, snapshots=tuple(snapshots),
+                      steps_per_revolution=steps_per_revolution, num_blades=num_blades)
+
+
+# ---- steady lattice (validation of the steady limit) ----------------------------------------
+def steady_wing(wing: Wing, v_inf, air: Atmosphere | None = None, bound_core_radius=None,
+                wake_length=None):
+    """Steady ring-vortex lattice of a wing with a flat wake along +x (free stream).
+
+    The wake is one ring row per column from the trailing-edge line to ``wake_length``
+    (default 1000 spans) downstream carrying the column's trailing-edge circulation (Kutta),
+    i.e. the classical horseshoe lattice with the trailing legs along the free stream. The
+    last bound ring's aft segment sits 1/4 panel chord behind the trailing edge (K&P).
+    Loads: Kutta-Joukowski with the local total velocity on the bound segments.
+
+    Returns dict(lift_coefficient, induced_drag_coefficient, strip_cl (n,), gamma (m, n)).
+    """
+    air = Atmosphere() if air is None else air
+    _check_scalar(v_inf, "v_inf", lo=0.0)
+    panel = wing.panel_nodes()
+    te_vec = 0.25 * (panel[-1] - panel[-2])
+    ref = surface_from_panel_nodes(panel, te_vec)
+    if bound_core_radius is None:
+        bound_core_radius = 1e-6 * jnp.mean(wing.chords)
+    core2 = jnp.asarray(bound_core_radius) ** 2
+    widths, chords = wing.strip_properties()
+    group = WingGroup(ref, jnp.asarray(v_inf, dtype=jnp.float64), (widths, chords), None, None)
+    geo = group.geometry(0.0)
+    span = jnp.max(panel[..., 1]) - jnp.min(panel[..., 1])
+    length = 1000.0 * span if wake_length is None else wake_length
+    te_line = geo.ring_nodes[0, -1]
+    wake_nodes = jnp.stack([te_line, te_line + length * X_HAT])[None]
+    targets = geo.collocation.reshape(-1, 3)
+    normals = geo.normals.reshape(-1, 3)
+    a = influence_matrix(targets, normals, group, geo, core2)
+    infl = _strip_influence(targets, normals, group, wake_nodes, 1, jnp.full((2,), core2))
+    m, n = group.m, group.n
+    a = a.at[:, (m - 1) * n + np.arange(n)].add(infl)
+    rhs = -jnp.sum(group.kinematic(geo.collocation, 0.0) * geo.normals, axis=-1).reshape(-1)
+    gam = jnp.linalg.solve(a, rhs).reshape(1, m, n)
+    bound = grid_segments(geo.ring_nodes, gam)
+    wake = grid_segments(wake_nodes, gam[:, -1:, :])
+    from .kernel import Segments  # local: keeps the module's import list about the time march
+
+    segs = Segments.concatenate([Segments(bound.a, bound.b, bound.gamma, jnp.full_like(bound.gamma, core2)),
+                                 Segments(wake.a, wake.b, wake.gamma, jnp.full_like(wake.gamma, core2))])
+    from .step import segment_midpoints
+
+    sm, sv, cm, cv = segment_midpoints(geo.ring_nodes)
+    sm, sv = sm[:, :-1], sv[:, :-1]  # steady: the trailing-edge line carries no net vorticity
+    v_s = v_inf * X_HAT + induced_velocity(sm.reshape(-1, 3), segs).reshape(sm.shape)
+    v_c = v_inf * X_HAT + induced_velocity(cm.reshape(-1, 3), segs).reshape(cm.shape)
+    g_span, g_chord = grid_segment_strengths(gam)
+    g_span = g_span[:, :-1]
+    f = (air.density * g_span[..., None] * jnp.cross(v_s, sv)).sum(axis=(0, 1, 2)) + \
+        (air.density * g_chord[..., None] * jnp.cross(v_c, cv)).sum(axis=(0, 1, 2))
+    q_s = 0.5 * air.density * v_inf**2 * wing.planform_area()
+    strip_cl = 2.0 * gam[0, -1] / (v_inf * chords)
+    return dict(lift_coefficient=f[2] / q_s, induced_drag_coefficient=f[0] / q_s,
+                strip_cl=strip_cl, gamma=gam[0])
+
+
+__all__ = ["simulate", "steady_wing", "UVLMResult"]

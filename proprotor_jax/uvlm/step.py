@@ -1,0 +1,336 @@
+"""Surface groups (rotor, wing) and the pure UVLM time step used inside ``lax.scan``.
+
+A *group* is a set of identical lattices that move together: the rotor's blades (rigid
+rotation about -x) or a wing (fixed, optionally plunging). Each group stores S surfaces and
+may add K rotated *images* of its sources: for an isolated rotor in axial flow only blade 1 is
+stored (S = 1) and the other blades' bound rings and wakes are its images rotated by
+2 pi k / B (the flow is B-periodic: docs/physics.md §4), which divides the wake work by B.
+
+One step at time t_n (Katz & Plotkin §13.9):
+  1. surfaces at t_n (the wake's row 0 already sits on their trailing-edge line);
+  2. right-hand side: kinematic + wake-induced normal velocity at the collocation points;
+  3. solve for the bound ring strengths (constant blocks factored once outside the loop;
+     rotor-wing coupling blocks per step by a Schur complement);
+  4. loads: Kutta-Joukowski on the bound segments (1/4-chord lines and chordwise legs; the
+     trailing-edge line is left out as in PteraSoftware) with the local total velocity, plus
+     the unsteady term rho dGamma/dt A n; strip corrections (corrections.py);
+  5. convect the wake nodes with the local velocity (free stream + everything induced;
+     explicit Euler), push the wake back one row and shed the trailing-edge rings.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+
+from .corrections import apply_strip_corrections
+from .kernel import Segments, induced_velocity, ring_influence
+from .lattice import SurfaceGeometry, ring_corners, rotation_about_minus_x, rotor_body_velocity
+from .wake import grid_segment_strengths, grid_segments, shed_and_convect
+
+X_HAT = jnp.array([1.0, 0.0, 0.0])
+
+
+def _rotate(rot, x):
+    """Apply rotations (S, 3, 3) to points/vectors x (S, ..., 3)."""
+    s = x.shape
+    return jnp.einsum("sij,snj->sni", rot, x.reshape(s[0], -1, 3)).reshape(s)
+
+
+class Group:
+    """Common interface; concrete groups below. Arrays may be tracers (closed over)."""
+
+    kind: str
+    num_stored: int
+    images: jnp.ndarray  # (K, 3, 3)
+    ref: SurfaceGeometry  # reference lattice (S, ...)
+    m: int
+    n: int
+
+    def pose(self, t):  # -> (rot (S,3,3), shift (S,3))
+        raise NotImplementedError
+
+    def body_velocity(self, points, t):
+        raise NotImplementedError
+
+    def geometry(self, t) -> SurfaceGeometry:
+        rot, shift = self.pose(t)
+        sh = shift[:, None, None, :]
+        return SurfaceGeometry(
+            _rotate(rot, self.ref.ring_nodes) + sh,
+            _rotate(rot, self.ref.collocation) + sh,
+            _rotate(rot, self.ref.normals),
+            self.ref.areas,
+        )
+
+    def kinematic(self, points, t):
+        """Uninduced velocity of the air relative to the surface at ``points`` (S, ..., 3)."""
+        return self.v_inf * X_HAT - self.body_velocity(points, t)
+
+    def with_images(self, segs: Segments) -> Segments:
+        if self.images.shape[0] == 1:
+            return segs
+        return Segments.concatenate([segs.rotated(r) for r in self.images])
+
+
+class RotorGroup(Group):
+    """Rotor blades: ``ref`` is the lattice of each stored blade at t = 0."""
+
+    kind = "rotor"
+
+    def __init__(self, ref_blade: SurfaceGeometry, num_blades, symmetric, omega, v_inf, strips,
+                 coefficients, max_lift, start_azimuth=0.0):
+        self.num_blades = num_blades
+        self.symmetric = symmetric
+        self.num_stored = 1 if symmetric else num_blades
+        self.omega, self.v_inf = omega, v_inf
+        base = start_azimuth + 2.0 * jnp.pi * jnp.arange(self.num_stored) / num_blades
+        self.base_azimuth = base
+        rot0 = rotation_about_minus_x(base)
+        self.ref = SurfaceGeometry(
+            _rotate(rot0, jnp.broadcast_to(ref_blade.ring_nodes, (self.num_stored,) + ref_blade.ring_nodes.shape)),
+            _rotate(rot0, jnp.broadcast_to(ref_blade.collocation, (self.num_stored,) + ref_blade.collocation.shape)),
+            _rotate(rot0, jnp.broadcast_to(ref_blade.normals, (self.num_stored,) + ref_blade.normals.shape)),
+            jnp.broadcast_to(ref_blade.areas, (self.num_stored,) + ref_blade.areas.shape),
+        )
+        self.m, self.n = ref_blade.areas.shape
+        if symmetric:
+            self.images = rotation_about_minus_x(2.0 * jnp.pi * jnp.arange(num_blades) / num_blades)
+        else:
+            self.images = jnp.eye(3)[None]
+        self.radii, self.widths, self.chords = strips
+        self.coefficients, self.max_lift = coefficients, max_lift
+
+    def pose(self, t):
+        rot = rotation_about_minus_x(self.omega * t * jnp.ones(self.num_stored))
+        return rot, jnp.zeros((self.num_stored, 3))
+
+    def body_velocity(self, points, t):
+        return rotor_body_velocity(points, self.omega)
+
+
+class WingGroup(Group):
+    """A wing, fixed in the rotor frame or plunging z(t) = h0 sin(w t) (positive up)."""
+
+    kind = "wing"
+
+    def __init__(self, ref_wing: SurfaceGeometry, v_inf, strips, coefficients, max_lift,
+                 plunge=None):
+        self.num_stored = 1
+        self.v_inf = v_inf
+        self.ref = jax.tree_util.tree_map(lambda x: x[None], ref_wing)
+        self.m, self.n = ref_wing.areas.shape
+        self.images = jnp.eye(3)[None]
+        self.widths, self.chords = strips
+        self.coefficients, self.max_lift = coefficients, max_lift
+        self.plunge = plunge
+
+    def pose(self, t):
+        rot = jnp.eye(3)[None]
+        if self.plunge is None:
+            return rot, jnp.zeros((1, 3))
+        h0, w = self.plunge
+        return rot, jnp.array([0.0, 0.0, 1.0])[None] * (h0 * jnp.sin(w * t))
+
+    def body_velocity(self, points, t):
+        if self.plunge is None:
+            return jnp.zeros_like(points)
+        h0, w = self.plunge
+        return jnp.zeros_like(points) + jnp.array([0.0, 0.0, 1.0]) * (h0 * w * jnp.cos(w * t))
+
+
+# ---- influence matrices ---------------------------------------------------------------------
+def influence_matrix(targets, normals, group: Group, geom: SurfaceGeometry, core2):
+    """Normal velocity at ``targets`` (N, 3) along ``normals`` (N, 3) per unit strength of each
+    of the group's stored rings (images summed): (N, S*m*n)."""
+    corners = ring_corners(geom.ring_nodes).reshape(-1, 4, 3)
+    k = group.images.shape[0]
+    allc = jnp.einsum("kij,rcj->krci", group.images, corners).reshape(-1, 4, 3)
+    vel = ring_influence(targets, allc, core2)  # (N, K*R, 3)
+    vel = vel.reshape(targets.shape[0], k, -1, 3).sum(axis=1)
+    return jnp.einsum("nrk,nk->nr", vel, normals)
+
+
+def segment_midpoints(ring_nodes):
+    """Midpoints and vectors of the bound segments used for loads: spanwise rows 0..m
+    (S, m+1, n, 3) and chordwise columns (S, m, n+1, 3)."""
+    span_a, span_b = ring_nodes[..., :, :-1, :], ring_nodes[..., :, 1:, :]
+    ch_a, ch_b = ring_nodes[..., :-1, :, :], ring_nodes[..., 1:, :, :]
+    return (0.5 * (span_a + span_b), span_b - span_a, 0.5 * (ch_a + ch_b), ch_b - ch_a)
+
+
+class StepContext:
+    """Everything the step needs that is fixed during the run (closed over by the scan)."""
+
+    def __init__(self, groups, dt, air, corrections, core2_fn, bound_core2, wake_core0_2,
+                 free_wake, axial_only, prescribed_speeds, const_lu, block):
+        self.groups = groups
+        self.dt = dt
+        self.air = air
+        self.corrections = corrections
+        self.core2_fn = core2_fn
+        self.bound_core2 = bound_core2
+        self.wake_core0_2 = wake_core0_2
+        self.free_wake = free_wake
+        self.axial_only = axial_only
+        self.prescribed_speeds = prescribed_speeds
+        self.const_lu = const_lu  # per group LU of its own (constant) block
+        self.block = block
+
+
+def _flat(x):
+    return x.reshape(-1, 3)
+
+
+def _solve(ctx: StepContext, geoms, rhs):
+    """Bound strengths per group from the right-hand sides (per group, flat)."""
+    lus = ctx.const_lu
+    if len(ctx.groups) == 1:
+        return [jax.scipy.linalg.lu_solve(lus[0], rhs[0])]
+    g0, g1 = ctx.groups
+    c0, n0 = _flat(geoms[0].collocation), _flat(geoms[0].normals)
+    c1, n1 = _flat(geoms[1].collocation), _flat(geoms[1].normals)
+    a01 = influence_matrix(c0, n0, g1, geoms[1], ctx.bound_core2)  # group-1 rings on group-0 points
+    a10 = influence_matrix(c1, n1, g0, geoms[0], ctx.bound_core2)
+    x = jax.scipy.linalg.lu_solve(lus[0], jnp.concatenate([a01, rhs[0][:, None]], axis=1))
+    a00_inv_a01, a00_inv_b0 = x[:, :-1], x[:, -1]
+    a11 = jax.scipy.linalg.lu_solve(lus[1], jnp.eye(c1.shape[0]))  # A11^-1 (small)
+    # Schur complement on group 1, written with A11^-1 to reuse its constant factorization.
+    schur = jnp.eye(c1.shape[0]) - a11 @ (a10 @ a00_inv_a01)
+    gamma1 = jnp.linalg.solve(schur, a11 @ (rhs[1] - a10 @ a00_inv_b0))
+    gamma0 = a00_inv_b0 - a00_inv_a01 @ gamma1
+    return [gamma0, gamma1]
+
+
+def make_step(ctx: StepContext, capacities):
+    """The scan body for wakes of the given ring capacities (static per group).
+
+    carry = (wakes: tuple of WakeState, gamma_prev: tuple of (S, m, n), t)
+    output per step: dict of loads.
+    """
+    groups, dt, air = ctx.groups, ctx.dt, ctx.air
+    row_ages = [jnp.arange(c + 1) * dt for c in capacities]
+
+    def wake_segments(wakes):
+        parts = []
+        for g, w, ages in zip(groups, wakes, row_ages):
+            parts.append(g.with_images(grid_segments(w.nodes, w.gamma, ctx.core2_fn, ages)))
+        return Segments.concatenate(parts)
+
+    def bound_segments(geoms, gammas, core2):
+        parts = []
+        for g, geo, gam in zip(groups, geoms, gammas):
+            s = grid_segments(geo.ring_nodes, gam)
+            s = Segments(s.a, s.b, s.gamma, jnp.full_like(s.gamma, core2))
+            parts.append(g.with_images(s))
+        return Segments.concatenate(parts)
+
+    def step(carry, _):
+        wakes, gamma_prev, t = carry
+        geoms = [g.geometry(t) for g in groups]
+        mids = [segment_midpoints(geo.ring_nodes) for geo in geoms]
+        wsegs = wake_segments(wakes)
+
+        # 2. wake-induced velocity at collocation points and load points (one kernel call)
+        tg, sizes = [], []
+        for geo, (sm, _, cm, _) in zip(geoms, mids):
+            for arr in (geo.collocation, sm, cm):
+                tg.append(_flat(arr))
+                sizes.append(arr.shape)
+        v_w = induced_velocity(jnp.concatenate(tg), wsegs, ctx.block)
+        pieces, off = [], 0
+        for shp in sizes:
+            cnt = math.prod(shp[:-1])
+            pieces.append(v_w[off:off + cnt].reshape(shp))
+            off += cnt
+        rhs = []
+        for gi, (g, geo) in enumerate(zip(groups, geoms)):
+            vc = pieces[3 * gi]
+            v = g.kinematic(geo.collocation, t) + vc
+            rhs.append(-jnp.sum(v * geo.normals, axis=-1).reshape(-1))
+
+        # 3. solve
+        gam_flat = _solve(ctx, geoms, rhs)
+        gammas = [gf.reshape(g.num_stored, g.m, g.n) for g, gf in zip(groups, gam_flat)]
+
+        # 4. loads
+        bsegs_small = bound_segments(geoms, gammas, ctx.bound_core2)
+        mid_pts = jnp.concatenate([jnp.concatenate([_flat(sm), _flat(cm)]) for sm, _, cm, _ in mids])
+        v_b = induced_velocity(mid_pts, bsegs_small, ctx.block)
+        out = {}
+        off = 0
+        for gi, (g, geo, (sm, sv, cm, cv), gam, gp) in enumerate(zip(groups, geoms, mids, gammas, gamma_prev)):
+            cnt_s = sm.size // 3
+            cnt_c = cm.size // 3
+            vb_s = v_b[off:off + cnt_s].reshape(sm.shape)
+            vb_c = v_b[off + cnt_s:off + cnt_s + cnt_c].reshape(cm.shape)
+            off += cnt_s + cnt_c
+            vw_s, vw_c = pieces[3 * gi + 1], pieces[3 * gi + 2]
+            kin_s, kin_c = g.kinematic(sm, t), g.kinematic(cm, t)
+            g_span, g_chord = grid_segment_strengths(gam)
+            # trailing-edge line: bound aft segment (-Gamma_TE) plus the front segment of
+            # wake row 0 (+Gamma_TE of the previous step), as PteraSoftware 5.1
+            g_span = g_span.at[:, -1].add(gp[:, -1])
+            f_s = air.density * g_span[..., None] * jnp.cross(kin_s + vw_s + vb_s, sv)
+            f_c = air.density * g_chord[..., None] * jnp.cross(kin_c + vw_c + vb_c, cv)
+            fc_col = f_c.sum(axis=1)  # (S, n+1, 3)
+            strip = f_s.sum(axis=1) + 0.5 * (fc_col[:, :-1] + fc_col[:, 1:])
+            strip = strip.at[:, 0].add(0.5 * fc_col[:, 0]).at[:, -1].add(0.5 * fc_col[:, -1])
+            unsteady = air.density * ((gam - gp) / dt * geo.areas)[..., None] * geo.normals
+            strip = strip + unsteady.sum(axis=1)
+            span_dir = geo.ring_nodes[:, 0, 1:] - geo.ring_nodes[:, 0, :-1]
+            span_dir = span_dir / jnp.linalg.norm(span_dir, axis=-1, keepdims=True)
+            v_kin_strip = kin_s[:, :-1].mean(axis=1)
+            v_eff_strip = (kin_s + vw_s)[:, :-1].mean(axis=1)
+            force, info = apply_strip_corrections(
+                ctx.corrections, strip, gam[:, -1, :], v_kin_strip, v_eff_strip, span_dir,
+                g.chords, g.widths, air, g.coefficients, g.max_lift)
+            if g.kind == "rotor":
+                rot, _ = g.pose(t)
+                rot = jnp.einsum("sij,sjk->sik", rot, rotation_about_minus_x(g.base_azimuth))
+                # direction of motion of blade points at azimuth psi: R(psi) (0, 0, -1)
+                motion = jnp.einsum("sij,j->si", rot, jnp.array([0.0, 0.0, -1.0]))
+                np_ = -force[..., 0] / g.widths
+                tp_ = -jnp.einsum("snk,sk->sn", force, motion) / g.widths
+                if g.symmetric:
+                    np_ = jnp.broadcast_to(np_, (g.num_blades, g.n))
+                    tp_ = jnp.broadcast_to(tp_, (g.num_blades, g.n))
+                out["Np"], out["Tp"] = np_, tp_
+                out["thrust"] = jnp.sum(np_ * g.widths)
+                out["torque"] = jnp.sum(tp_ * g.radii * g.widths)
+                out["rotor_cl"] = info["cl"]
+            else:
+                out["wing_force"] = force.sum(axis=(0, 1))
+                out["wing_strip_force"] = force[0]
+                out["wing_strip_cl"] = info["cl"][0]
+
+        # 5. convection and shedding (velocities at the wake nodes at t_n)
+        new_wakes = []
+        if ctx.free_wake:
+            bsegs_core = Segments(bsegs_small.a, bsegs_small.b, bsegs_small.gamma,
+                                  jnp.full_like(bsegs_small.gamma, ctx.wake_core0_2))
+            allsegs = Segments.concatenate([bsegs_core, wsegs])
+            pts = jnp.concatenate([_flat(w.nodes[:, :-1]) for w in wakes])
+            v_nodes = induced_velocity(pts, allsegs, ctx.block)
+            if ctx.axial_only:
+                v_nodes = v_nodes * X_HAT
+        off = 0
+        for gi, (g, w) in enumerate(zip(groups, wakes)):
+            shp = w.nodes[:, :-1].shape
+            if ctx.free_wake:
+                cnt = w.nodes[:, :-1].size // 3
+                vel = g.v_inf * X_HAT + v_nodes[off:off + cnt].reshape(shp)
+                off += cnt
+            else:
+                vel = jnp.broadcast_to(ctx.prescribed_speeds[gi] * X_HAT, shp)
+            te_next = g.geometry(t + dt).ring_nodes[:, -1]
+            new_wakes.append(shed_and_convect(w, vel, dt, te_next, gammas[gi][:, -1, :]))
+        return (tuple(new_wakes), tuple(gammas), t + dt), out
+
+    return step
+
+
+__all__ = ["RotorGroup", "WingGroup", "StepContext", "make_step", "influence_matrix",
+           "segment_midpoints"]
