@@ -1,0 +1,164 @@
+"""Deterministic root finding for the BEMT residual, vectorized over stations.
+
+1. Bracket: the four quadrant intervals of CCBlade.jl,
+   Q1 = [eps, pi/2], Q2 = [-pi/2, -eps], Q3 = [pi/2, pi - eps], Q4 = [-pi + eps, -pi/2]
+   (eps = 1e-6), in the order set by the signs of Vx and Vy (Vx > 0, Vy > 0: Q1, Q2, Q3, Q4;
+   hover and parked use two intervals ordered by the sign of theta, as CCBlade.jl). Each
+   interval is sampled on ``bracket_points`` equally spaced angles, searched from the end
+   CCBlade.jl starts from (Q2, Q4 backwards from -pi/2; parked: Q1 backwards from pi/2); the
+   first sign change in that order is the bracket. All samples are evaluated in one
+   vectorized residual call.
+2. Refine: safeguarded Newton steps (at most ``iterations``, stopping when every station
+   has converged to round-off) from the regula-falsi point of the bracket (``rtsafe``: a step leaving the bracket or converging too slowly is replaced by
+   bisection; every new residual tightens the bracket). dR/dphi comes from forward-mode AD.
+3. Differentiate: ``phi*`` is wrapped in a ``jax.custom_jvp`` implementing the implicit
+   function theorem, dphi* = -(dR/dphi)^-1 (dR/dx . dx); the iterations are never
+   differentiated. The rule is linear in the tangents, so reverse mode (grad, jacrev) is
+   obtained by JAX's transposition.
+
+A station without a sign change (no bracket) gets ``found = 0``; its phi is the sampled
+angle with the smallest |R| (finite, flagged, never a silent zero).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .residual import ZERO_SPEED, Config, StationInputs, evaluate
+
+EPS = 1e-6
+_QUADRANTS = np.array(
+    [[EPS, np.pi / 2], [-np.pi / 2, -EPS], [np.pi / 2, np.pi - EPS], [-np.pi + EPS, -np.pi / 2]]
+)
+# quadrant search orders (indices into _QUADRANTS); -1 = unused slot
+_ORDER_NORMAL = np.array([[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]])
+_ORDER_HOVER = np.array([[0, 1, -1, -1], [1, 0, -1, -1], [2, 3, -1, -1], [3, 2, -1, -1]])
+_ORDER_PARKED = np.array([[0, 2, -1, -1], [1, 3, -1, -1], [2, 0, -1, -1], [3, 1, -1, -1]])
+
+
+def _case_index(first_pos, second_pos, first_neg, second_neg):
+    """CCBlade's if/elseif chain: (+,+) -> 0, (-,+) -> 1, (+,-) -> 2, else 3."""
+    return jnp.where(first_pos & second_pos, 0,
+                     jnp.where(first_neg & second_pos, 1,
+                               jnp.where(first_pos & second_neg, 2, 3)))
+
+
+def search_plan(inp: StationInputs):
+    """Per-station quadrant order (n, 4) int, slot validity (n, 4) and backward flags (n, 4)."""
+    vx, vy = inp.vx, inp.vy
+    theta = inp.rotor.twist + inp.pitch
+    hover = jnp.abs(vx) <= ZERO_SPEED
+    parked = (jnp.abs(vy) <= ZERO_SPEED) & ~hover
+    i_normal = _case_index(vx > 0, vy > 0, vx < 0, vy < 0)
+    i_hover = _case_index(vy > 0, theta > 0, vy < 0, theta < 0)
+    small = jnp.abs(theta) < np.pi / 2
+    large = jnp.abs(theta) > np.pi / 2
+    i_parked = _case_index(vx > 0, small, vx < 0, large)
+    order = jnp.where(hover[:, None], jnp.asarray(_ORDER_HOVER)[i_hover],
+                      jnp.where(parked[:, None], jnp.asarray(_ORDER_PARKED)[i_parked],
+                                jnp.asarray(_ORDER_NORMAL)[i_normal]))
+    valid = order >= 0
+    order = jnp.maximum(order, 0)
+    # normal and hover search Q2 and Q4 from -pi/2 outward; parked searches Q1 from pi/2 down
+    backward = jnp.where(parked[:, None], order == 0, (order == 1) | (order == 3))
+    return order, valid, backward
+
+
+def bracket(inp: StationInputs, cfg: Config):
+    """First sign change along the search plan.
+
+    Returns (found (n,) bool, xa, fa, xb, fb (n,) each, x_best (n,)): the bracket ends in search
+    order with their residuals, and the sampled angle of least |R| (fallback without bracket).
+    """
+    order, valid, backward = search_plan(inp)
+    q = jnp.asarray(_QUADRANTS)[order]  # (n, 4, 2)
+    lo, hi = q[..., 0:1], q[..., 1:2]
+    t = jnp.linspace(0.0, 1.0, cfg.bracket_points)
+    grid = jnp.where(backward[..., None], hi - (hi - lo) * t, lo + (hi - lo) * t)  # (n, 4, p)
+    n, p = grid.shape[0], cfg.bracket_points
+    f = evaluate(grid.reshape(n, 4 * p), inp, cfg).reshape(n, 4, p)
+    change = (f[..., :-1] * f[..., 1:] < 0) & valid[..., None]  # (n, 4, p - 1)
+    change = change.reshape(n, -1)
+    found = jnp.any(change, axis=1)
+    first = jnp.argmax(change, axis=1)
+    slot, k = first // (p - 1), first % (p - 1)
+    rows = jnp.arange(n)
+    xa, xb = grid[rows, slot, k], grid[rows, slot, k + 1]
+    fa, fb = f[rows, slot, k], f[rows, slot, k + 1]
+    absf = jnp.where(valid[..., None], jnp.abs(f), jnp.inf).reshape(n, -1)
+    best = jnp.argmin(absf, axis=1)
+    x_best = grid.reshape(n, -1)[rows, best]
+    return found, xa, fa, xb, fb, x_best
+
+
+def _value_and_slope(phi, inp, cfg):
+    # stations are independent: the JVP with a unit tangent is the diagonal dR_i/dphi_i
+    return jax.jvp(lambda x: evaluate(x, inp, cfg), (phi,), (jnp.ones_like(phi),))
+
+
+def refine(found, xa, fa, xb, fb, inp: StationInputs, cfg: Config):
+    """Safeguarded Newton iterations in the bracket [xa, xb] (fa fb < 0); returns phi (n,).
+
+    Newton-Raphson with bisection fallback (the ``rtsafe`` rule): a Newton step that would
+    leave the current bracket, or that does not halve the step before last, is replaced by
+    bisection, so the iteration cannot leave the bracket; each new residual tightens it.
+    Stations stop when the Newton step (or the bracket) falls below 1e-15 (1 + |phi|); the
+    loop ends when all stations have stopped or after ``cfg.iterations`` iterations.
+    Stations without a bracket (``found`` False) do not iterate.
+    """
+    neg_a = fa < 0
+    xl, xh = jnp.where(neg_a, xa, xb), jnp.where(neg_a, xb, xa)  # R(xl) < 0 < R(xh)
+    den = fb - fa
+    x = jnp.where(den != 0, xa - fa * (xb - xa) / jnp.where(den != 0, den, 1.0), 0.5 * (xa + xb))
+    width = jnp.abs(xh - xl)
+
+    def step(state):
+        i, x, xl, xh, dx, dxold, done = state
+        f, df = _value_and_slope(x, inp, cfg)
+        xl, xh = jnp.where(f < 0, x, xl), jnp.where(f < 0, xh, x)
+        outside = ((x - xh) * df - f) * ((x - xl) * df - f) > 0
+        slow = jnp.abs(2.0 * f) > jnp.abs(dxold * df)
+        bisect = outside | slow | (df == 0)
+        newton = f / jnp.where(df == 0, 1.0, df)
+        dxold = dx
+        dx = jnp.where(bisect, 0.5 * (xh - xl), newton)
+        x_new = jnp.where(bisect, 0.5 * (xl + xh), x - newton)
+        # freeze a converged station: further steps would only chase round-off (and the
+        # "slow" test would then bisect back into a wide bracket)
+        tiny = 1e-15 * (1.0 + jnp.abs(x))
+        x_new = jnp.where(done | (f == 0), x, x_new)
+        done = done | (f == 0) | (~bisect & (jnp.abs(newton) <= tiny)) | (jnp.abs(xh - xl) <= tiny)
+        return i + 1, x_new, xl, xh, dx, dxold, done
+
+    def keep_going(state):
+        return (state[0] < cfg.iterations) & ~jnp.all(state[-1])
+
+    state = (0, x, xl, xh, width, width, ~found)
+    return jax.lax.while_loop(keep_going, step, state)[1]
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def inflow_angle(cfg: Config, inp: StationInputs):
+    """Root phi* (n,) [rad] of the residual and the bracket flag (n,) (1.0 found, 0.0 not)."""
+    found, xa, fa, xb, fb, x_best = bracket(inp, cfg)
+    phi = refine(found, xa, fa, xb, fb, inp, cfg)
+    phi = jnp.where(found, phi, x_best)
+    return phi, found.astype(phi.dtype)
+
+
+@inflow_angle.defjvp
+def _inflow_angle_jvp(cfg, primals, tangents):
+    (inp,), (dinp,) = primals, tangents
+    phi, found = inflow_angle(cfg, inp)
+    _, dres = jax.jvp(lambda p: evaluate(phi, p, cfg), (inp,), (dinp,))
+    _, slope = _value_and_slope(phi, inp, cfg)
+    ok = (found > 0) & (slope != 0)
+    dphi = jnp.where(ok, -dres / jnp.where(ok, slope, 1.0), 0.0)
+    return (phi, found), (dphi, jnp.zeros_like(found))
+
+
+__all__ = ["inflow_angle", "bracket", "refine", "search_plan"]
