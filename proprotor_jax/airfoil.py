@@ -21,6 +21,7 @@ import os
 from importlib import resources
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -75,16 +76,19 @@ class Polar(eqx.Module):
                 raise ValueError(
                     f"cl and cd must have shape (n_re, n_alpha) = {want}, got {cl_np.shape} and {cd_np.shape}"
                 )
-        self.alpha = jnp.asarray(alpha_np)
-        self.cl_table = jnp.asarray(cl_np)
-        self.cd_table = jnp.asarray(cd_np)
-        self.log10_reynolds = jnp.asarray(np.log10(re_np))
-        self.cl_coefficients = _akima_rows(self.alpha, self.cl_table)
-        self.cd_coefficients = _akima_rows(self.alpha, self.cd_table)
-        window = np.abs(alpha_np) <= np.deg2rad(30.0)
-        if not np.any(window):
-            window = np.ones_like(alpha_np, dtype=bool)
-        self.cl_max = jnp.asarray(np.max(cl_np[:, window], axis=1))
+        # Tables are data, not traced values: build them eagerly even when a Polar is first
+        # constructed inside a jit trace (naca0012() is cached and must not capture tracers).
+        with jax.ensure_compile_time_eval():
+            self.alpha = jnp.asarray(alpha_np)
+            self.cl_table = jnp.asarray(cl_np)
+            self.cd_table = jnp.asarray(cd_np)
+            self.log10_reynolds = jnp.asarray(np.log10(re_np))
+            self.cl_coefficients = _akima_rows(self.alpha, self.cl_table)
+            self.cd_coefficients = _akima_rows(self.alpha, self.cd_table)
+            window = np.abs(alpha_np) <= np.deg2rad(30.0)
+            if not np.any(window):
+                window = np.ones_like(alpha_np, dtype=bool)
+            self.cl_max = jnp.asarray(np.max(cl_np[:, window], axis=1))
         self.name = name
 
     @property

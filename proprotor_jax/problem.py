@@ -85,7 +85,8 @@ def analyze(design: Design, settings: CaseSettings, with_oaspl: bool = True, det
     v_inf = settings.v_inf
     out = {}
     if settings.model == "bemt":
-        sol = bemt.solve(rotor, v_inf=v_inf, omega=omega, air=air, mach_correction=settings.mach_correction)
+        sol = bemt.solve(rotor, v_inf=v_inf, omega=omega, air=air, mach_correction=settings.mach_correction,
+                         iterations=40)
         thrust, torque = sol.thrust, sol.torque
         loads = {"Np": sol.Np, "Tp": sol.Tp}
         if details:
@@ -224,6 +225,10 @@ class DesignProblem:
     @property
     def num_variables(self) -> int:
         return 1 + 2 * NUM_CP
+
+    def control_point_groups(self):
+        """Index groups of the design vector that are PCHIP control points of one curve."""
+        return [list(range(1, 1 + NUM_CP)), list(range(1 + NUM_CP, 1 + 2 * NUM_CP))]
 
     def initial_point(self) -> np.ndarray:
         return self._x0.copy()

@@ -16,6 +16,7 @@ unused branches cannot put NaN into gradients.
 from __future__ import annotations
 
 import jax.numpy as jnp
+from jax import lax
 
 
 def _safe_div(num, den, fallback=0.0):
@@ -53,13 +54,26 @@ def pchip_slopes(x, y):
     # weighted harmonic mean of the neighbouring secant slopes, only where they agree in sign
     inv = (w1 / jnp.where(same_sign, m0, 1.0) + w2 / jnp.where(same_sign, m1, 1.0)) / (w1 + w2)
     interior = jnp.where(same_sign, 1.0 / jnp.where(same_sign, inv, 1.0), 0.0)
-    first = _pchip_edge(h[0], h[1], m[0], m[1])
-    last = _pchip_edge(h[-1], h[-2], m[-1], m[-2])
+    # the far secant of each end stencil, with the far value's derivative removed at an exact
+    # tie of the near secant (see _pchip_edge)
+    far_first = (lax.stop_gradient(y[2]) - y[1]) / h[1]
+    far_last = (y[-2] - lax.stop_gradient(y[-3])) / h[-2]
+    first = _pchip_edge(h[0], h[1], m[0], m[1], far_first)
+    last = _pchip_edge(h[-1], h[-2], m[-1], m[-2], far_last)
     return jnp.concatenate([first[None], interior, last[None]], axis=0)
 
 
-def _pchip_edge(h0, h1, m0, m1):
-    """One-sided three-point end slope with SciPy's shape-preserving adjustments."""
+def _pchip_edge(h0, h1, m0, m1, m1_far_stopped):
+    """One-sided three-point end slope with SciPy's shape-preserving adjustments.
+
+    At an exact tie of the near secant (m0 == 0, e.g. a constant chord) the end slope is not
+    differentiable: moving the far value y2 alone gives d of the opposite sign to the (zero)
+    m0, which the limiter sets to 0, while moving y0 or y1 keeps the three-point formula. The
+    derivative returned there is the one central differences along each data value give: the
+    formula's, without its y2 term (``m1_far_stopped`` carries m1 with y2 under stop_gradient).
+    Away from ties this changes nothing.
+    """
+    m1 = jnp.where(m0 == 0, m1_far_stopped, m1)
     d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
     d = jnp.where(jnp.sign(d) != jnp.sign(m0), 0.0, d)
     clip = (jnp.sign(m0) != jnp.sign(m1)) & (jnp.abs(d) > 3.0 * jnp.abs(m0))

@@ -77,3 +77,11 @@ def assert_gradient_matches(exact, fd_study, rtol, atol_scale=1e-12, label=""):
     best = min(e for _, e in errors)
     assert best <= rtol, f"{label}: best FD relative error {best:.3e} > {rtol:.1e} ({errors})"
     return errors
+
+
+@pytest.fixture(scope="session")
+def case1_problem():
+    """The case-1 DesignProblem, compiled once for the whole session (compilation dominates)."""
+    from proprotor_jax.problem import DesignProblem
+
+    return DesignProblem.from_case("case1")

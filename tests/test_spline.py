@@ -66,3 +66,18 @@ def test_gradient_wrt_values_and_queries(interp):
     dq = RNG.normal(size=xq.shape)
     exact_q = jnp.dot(jax.grad(fq)(jnp.asarray(xq)), dq)
     assert_gradient_matches(exact_q, central_difference_study(fq, xq, dq), 1e-8, label="dxq")
+
+
+def test_pchip_gradient_at_constant_data_matches_central_differences():
+    """The baseline chord is constant: every secant is a tie. The end-slope limiter is then
+    non-differentiable, and the returned derivative must be the one central differences give
+    along each data value (both one-sided derivatives agree in those directions)."""
+    x = np.array([0.2, 0.36, 0.52, 0.68, 0.84, 1.0])
+    xq = (np.arange(20) + 0.5) / 20 * 0.8 + 0.2
+    y = np.full(6, 0.0381)
+    jac = np.asarray(jax.jacobian(lambda v: pchip(x, v, xq))(jnp.asarray(y)))
+    for k in range(6):
+        e = np.zeros(6)
+        e[k] = 1.0
+        study = central_difference_study(lambda v: np.asarray(pchip(x, v, xq)), y, e, steps=(1e-4, 1e-6))
+        assert_gradient_matches(jac[:, k], study, 1e-8, label=f"tie dy[{k}]")

@@ -46,15 +46,56 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
         show(rec)
 
     lower, upper = prob.bounds
-    res = minimize(fun, np.asarray(x0, float), jac=True, method="SLSQP", bounds=list(zip(lower, upper)),
-                   constraints=constraints, callback=callback,
-                   options={"maxiter": maxiter, "ftol": ftol})
+    bounds = list(zip(lower, upper))
+    res = minimize(fun, np.asarray(x0, float), jac=True, method="SLSQP", bounds=bounds,
+                   constraints=constraints, callback=callback, options={"maxiter": maxiter, "ftol": ftol})
+    nit = int(res.nit)
+    # PCHIP's limiter is not differentiable where neighbouring control points tie (e.g. two
+    # chord points both at the lower bound), and SLSQP can stop there on the derivative of the
+    # wrong side. Restart from the tie pulled apart; keep the restart only if it is better.
+    for _ in range(3):
+        nudged = _separate_ties(prob, np.clip(res.x, lower, upper))
+        if nudged is None:
+            break
+        retry = minimize(fun, nudged, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
+                         callback=callback, options={"maxiter": maxiter, "ftol": ftol})
+        nit += int(retry.nit)
+        f_old = prob.objective_and_constraints(np.clip(res.x, lower, upper), gradients=False)[0]
+        f_new, g_new, _, _ = prob.objective_and_constraints(np.clip(retry.x, lower, upper), gradients=False)
+        if not (retry.success and f_new < f_old - 1e-12 and _violation(prob, g_new) <= feasibility_tol):
+            break
+        res = retry
     x = np.clip(res.x, lower, upper)
     _, _, k = kkt_at(prob, x)
     ok = bool(res.success) and k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
     return OptimizationResult(
         x=x, success=ok, optimizer_success=bool(res.success), message=str(res.message), kkt=k,
-        iterations=int(res.nit) + iteration_offset, function_evaluations=int(prob.num_evaluations),
+        iterations=nit + iteration_offset, function_evaluations=int(prob.num_evaluations),
         gradient_evaluations=int(prob.num_gradient_evaluations), wall_time_s=time.perf_counter() - t0,
         history=list(history.records) if history is not None else [], method="slsqp",
         active_constraints=k["active_constraints"])
+
+
+def _violation(prob, g):
+    g = np.asarray(g)
+    kinds = np.asarray(prob.constraint_kinds)
+    return float(max(np.max(np.abs(g[kinds == "eq"]), initial=0.0), np.max(np.maximum(g[kinds == "ineq"], 0.0), initial=0.0)))
+
+
+def _separate_ties(prob, x, tol=1e-9, gap=0.01):
+    """x with tied neighbouring control points (in the scaled vector) pulled apart, or None.
+
+    A tie at a bound is separated by moving the interior member of the pair inward.
+    """
+    groups = prob.control_point_groups()
+    x = x.copy()
+    changed = False
+    for idx in groups:
+        for a, b in zip(idx[:-1], idx[1:]):
+            if abs(x[a] - x[b]) <= tol:
+                # move the point nearer the blade middle, inward from any bound
+                move = a if a != idx[0] else b
+                step = gap if x[move] < 0.5 else -gap
+                x[move] = np.clip(x[move] + step, 0.0, 1.0)
+                changed = True
+    return x if changed else None

@@ -1,0 +1,123 @@
+"""The design problem: whole-chain gradients, scaling, validation, no retracing."""
+
+import json
+
+import numpy as np
+import pytest
+
+import proprotor_jax as pj
+from conftest import assert_gradient_matches, central_difference_study
+from proprotor_jax.problem import DesignProblem
+from proprotor_jax.settings import CaseSettings
+
+
+@pytest.fixture(scope="module")
+def case1(case1_problem):
+    return case1_problem
+
+
+def test_initial_point_is_the_baseline(case1):
+    x0 = case1.initial_point()
+    assert x0.shape == (13,)
+    lo, hi = case1.bounds
+    assert np.all(lo <= x0) and np.all(x0 <= hi)
+    d = case1.design_from_x(x0)
+    base = pj.baseline_design()
+    assert float(d.rpm) == pytest.approx(7000.0, rel=1e-12)
+    np.testing.assert_allclose(np.asarray(d.chord_cp), np.asarray(base.chord_cp), rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(d.twist_cp), np.asarray(base.twist_cp), rtol=1e-12)
+    np.testing.assert_allclose(case1.x_from_design(d), x0, atol=1e-14)
+    # at the initial design the thrust equality holds exactly (target = same model's thrust)
+    f, g, _, _ = case1.objective_and_constraints(x0, gradients=False)
+    assert case1.constraint_names == ("thrust",)
+    assert abs(g[0]) < 1e-14
+    out = case1.evaluate(x0)
+    assert f == pytest.approx(-out["efficiency"])
+    assert 0.5 < out["efficiency"] < 0.95 and out["thrust"] > 0
+
+
+def _fd_check(prob, x, rtol):
+    f, g, df, dg = prob.objective_and_constraints(x, gradients=True)
+    exact = np.vstack([df, dg])  # (1 + m, 13)
+
+    def vector(z):
+        ff, gg, _, _ = prob.objective_and_constraints(np.clip(z, -0.5, 1.5), gradients=False)
+        return np.concatenate([[ff], gg])
+
+    for i in range(prob.num_variables):
+        e = np.zeros(prob.num_variables)
+        e[i] = 1.0
+        assert_gradient_matches(exact[:, i], central_difference_study(vector, x, e, steps=(1e-3, 1e-4, 1e-5, 1e-6)),
+                                rtol, label=f"d/dx[{i}]")
+
+
+def test_whole_chain_gradient_fd_initial_and_perturbed(case1):
+    """Objective and every constraint w.r.t. all 13 variables, 1e-6 relative (BEMT chain)."""
+    x0 = case1.initial_point()
+    _fd_check(case1, x0, 1e-6)
+    rng = np.random.default_rng(3)
+    x1 = np.clip(x0 + 0.05 * rng.normal(size=13), 0.02, 0.98)
+    _fd_check(case1, x1, 1e-6)
+
+
+def test_concavity_constraints_and_their_gradients():
+    prob = DesignProblem(CaseSettings(name="conc", concavity=True, track_oaspl=False))
+    assert prob.constraint_names == ("thrust", "chord_concavity", "twist_concavity")
+    assert prob.constraint_kinds == ("eq", "ineq", "ineq")
+    x0 = prob.initial_point()
+    _, g, _, _ = prob.objective_and_constraints(x0, gradients=False)
+    # constant chord: curvature 0 everywhere, so KS_max = ln(20)/rho exactly (slightly infeasible)
+    assert g[1] == pytest.approx(np.log(20) / 100.0, rel=1e-10)
+    # the baseline twist atan(P/2 pi r) is convex: the twist constraint holds
+    assert g[2] < 0
+    rng = np.random.default_rng(11)
+    _fd_check(prob, np.clip(x0 + 0.05 * rng.normal(size=13), 0.02, 0.98), 1e-6)
+
+
+def test_one_compilation_serves_many_points(case1):
+    before = case1._outputs_and_jacobian._cache_size()
+    for s in np.linspace(0.1, 0.3, 4):
+        case1.objective_and_constraints(np.full(13, s))
+    assert case1._outputs_and_jacobian._cache_size() == max(before, 1)
+
+
+def test_cache_by_x(case1):
+    x = np.full(13, 0.4)
+    n0 = case1.num_evaluations
+    case1.objective_and_constraints(x)
+    case1.objective_and_constraints(x, gradients=False)
+    case1.evaluate(x)
+    assert case1.num_evaluations == n0 + 1
+
+
+def test_bad_input(case1, tmp_path):
+    with pytest.raises(ValueError, match="x"):
+        case1.objective_and_constraints(np.zeros(12))
+    with pytest.raises(ValueError, match="x"):
+        case1.objective_and_constraints(np.full(13, np.nan))
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('[case]\nname = "x"\nmodle = "bemt"\n')
+    with pytest.raises(ValueError, match="unknown keys"):
+        DesignProblem.from_case(str(cfg))
+    cfg.write_text('[case]\nmodel = "cfd"\n')
+    with pytest.raises(ValueError, match="model"):
+        DesignProblem.from_case(str(cfg))
+    with pytest.raises(ValueError, match="config"):
+        DesignProblem.from_case(str(tmp_path / "missing.toml"))
+    with pytest.raises(ValueError, match="initial_rpm"):
+        CaseSettings(initial_rpm=12000.0)
+
+
+def test_result_file_roundtrip_as_initial_design(case1, tmp_path):
+    """A result.json's final design can start another case (as case 3 starts from case 1)."""
+    from proprotor_jax.problem import _initial_design
+
+    x = np.clip(case1.initial_point() + 0.03, 0, 1)
+    d = case1.design_from_x(x)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps({"final": {"rpm": float(d.rpm), "chord_cp": np.asarray(d.chord_cp).tolist(),
+                                          "twist_cp": np.asarray(d.twist_cp).tolist()}}))
+    start = _initial_design(CaseSettings(initial_design=str(path)))
+    np.testing.assert_allclose(case1.x_from_design(start), x, atol=1e-12)
+    with pytest.raises(ValueError, match="initial_design"):
+        _initial_design(CaseSettings(initial_design=str(tmp_path / "none.json")))
