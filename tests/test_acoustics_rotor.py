@@ -176,7 +176,7 @@ def test_supersonic_source_under_jit_is_an_error_not_a_nan():
     p = {**_p0(), "omega": jnp.asarray(np.float64(2500.0))}  # Mr ~ 1.4 toward the mic
     with pytest.raises(Exception, match="supersonic"):
         jax.block_until_ready(_VALUE(p))
-    h = ac.steady_rotor_noise(ROTOR, NP, TP, OMEGA, V_INF, MIC, check=False)
+    h = _hist()  # the valid baseline carries its own flags
     assert bool(h.valid) and float(h.max_mach_r) < 1
 
 

@@ -21,7 +21,7 @@ import jax.numpy as jnp
 
 
 def _norm(v):
-    return jnp.sqrt(jnp.sum(v * v, axis=-1))
+    return jnp.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2 + v[..., 2] ** 2)
 
 
 class StationaryObserver(eqx.Module):
@@ -87,7 +87,7 @@ class ConstantVelocityObserver(eqx.Module):
         rv = self.position(tau) - y
         r = _norm(rv)
         mo2 = jnp.sum(self.v * self.v) / c0**2
-        mor = jnp.sum(self.v * rv, axis=-1) / (r * c0)
+        mor = (self.v[0] * rv[..., 0] + self.v[1] * rv[..., 1] + self.v[2] * rv[..., 2]) / (r * c0)
         return tau + (r / c0) * (mor + jnp.sqrt(mor**2 + 1.0 - mo2)) / (1.0 - mo2)
 
 

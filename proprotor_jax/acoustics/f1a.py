@@ -21,7 +21,8 @@ import jax.numpy as jnp
 
 
 def _dot(a, b):
-    return jnp.sum(a * b, axis=-1)
+    # explicit components: XLA fuses these, a reduction over a length-3 axis it does not
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 def f1a_kernel(y0, y1, y2, y3, f0, f1, dr, area, x, rho0, c0):

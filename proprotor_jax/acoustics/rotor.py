@@ -36,7 +36,7 @@ import numpy as np
 from .._validate import as_concrete_array, is_concrete
 from ..atmosphere import Atmosphere
 from ..geometry import NACA0012_AREA_PER_CHORD2, Rotor
-from .advanced_time import ConstantVelocityObserver, StationaryObserver
+from .advanced_time import ConstantVelocityObserver
 from .combine import combine
 from .f1a import f1a
 from .metrics import oaspl
@@ -177,13 +177,13 @@ def _default_azimuths(num_blades):
     return 2.0 * np.pi * np.arange(num_blades) / num_blades
 
 
-def _observe(sources, x0, v_inf, moves, air, period, num_obs_times, interpolation, ks_hardness,
-             check):
-    """Pressure history of ``sources`` at one observer (x0 at t = 0, rotor frame)."""
-    if moves:
-        obs = ConstantVelocityObserver(x0, jnp.stack([-v_inf, 0.0 * v_inf, 0.0 * v_inf]), 0.0)
-    else:
-        obs = StationaryObserver(x0)
+def _observe(sources, x0, v_obs, air, period, num_obs_times, interpolation, ks_hardness, check):
+    """Pressure history of ``sources`` at one observer (x0 at t = 0, velocity v_obs).
+
+    A fixed observer is the constant-velocity one with v_obs = 0: the closed form then reduces
+    exactly to t = tau + |x - y|/c0, so both cases share one compiled function.
+    """
+    obs = ConstantVelocityObserver(x0, v_obs, 0.0)
     t, p_t, p_l, mr = f1a(sources, obs, air.density, air.speed_of_sound)
     t_c, pt_c, pl_c, margin = combine(t, p_t, p_l, period, num_obs_times, interpolation, ks_hardness)
     max_mr = jnp.max(mr)
@@ -197,13 +197,15 @@ def _observe(sources, x0, v_inf, moves, air, period, num_obs_times, interpolatio
 
 @eqx.filter_jit
 def _rotor_noise(rotor, loads, loads_dot, omega, v_inf, observer, air, area_per_chord2,
-                 azimuths, tau, *, moves, period, num_obs_times, interpolation, ks_hardness, check):
+                 azimuths, tau, moves, *, period, num_obs_times, interpolation, ks_hardness, check):
     dr = rotor.segment_lengths()
     area = area_per_chord2 * rotor.chord**2
     sources = rotor_source_elements(
         rotor.radii, dr, area, loads, omega, tau, azimuths, sense=SENSE, loads_dot=loads_dot,
         hub_velocity=jnp.stack([-v_inf, 0.0 * v_inf, 0.0 * v_inf]))
-    run = lambda x0: _observe(sources, x0, v_inf, moves, air, period, num_obs_times,  # noqa: E731
+    hub_v = jnp.stack([-v_inf, 0.0 * v_inf, 0.0 * v_inf])
+    v_obs = jnp.where(moves, 1.0, 0.0) * hub_v  # moves: a traced 0/1 flag, one compile for both
+    run = lambda x0: _observe(sources, x0, v_obs, air, period, num_obs_times,  # noqa: E731
                               interpolation, ks_hardness, check)
     if observer.ndim == 1:
         return run(observer)
@@ -267,7 +269,7 @@ def steady_rotor_noise(rotor, Np, Tp, omega, v_inf, observer, observer_moves_wit
                                          jnp.asarray(Tp, dtype=jnp.float64), THRUST_DIRECTION_X)
     return _rotor_noise(rotor, loads, None, omega, v_inf, observer, air,
                         jnp.asarray(area_per_chord2, dtype=jnp.float64), az, tau,
-                        moves=bool(observer_moves_with_rotor), period=period,
+                        jnp.asarray(bool(observer_moves_with_rotor)), period=period,
                         num_obs_times=int(num_obs_times), interpolation=interpolation,
                         ks_hardness=float(ks_hardness), check=bool(check))
 
@@ -340,7 +342,7 @@ def unsteady_rotor_noise(rotor, Np_t, Tp_t, omega, v_inf, observer, observer_mov
                                                load_interpolation)
     return _rotor_noise(rotor, loads, loads_dot, omega, v_inf, observer, air,
                         jnp.asarray(area_per_chord2, dtype=jnp.float64), az, tau,
-                        moves=bool(observer_moves_with_rotor), period=period,
+                        jnp.asarray(bool(observer_moves_with_rotor)), period=period,
                         num_obs_times=int(num_obs_times), interpolation=interpolation,
                         ks_hardness=float(ks_hardness), check=bool(check))
 
