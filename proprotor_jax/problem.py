@@ -173,7 +173,11 @@ class DesignProblem:
         if settings.acoustic and not acoustics_available():
             raise ValueError("settings: acoustic = true needs proprotor_jax.acoustics, which is not available")
         self.settings = settings
-        self._with_oaspl = settings.acoustic or (settings.track_oaspl and acoustics_available())
+        # OASPL enters the optimized function only when constrained; reports get it from a
+        # separate forward-only function compiled on first use (keeps case 1 compiling fast)
+        self._with_oaspl = settings.acoustic
+        self._report_oaspl = settings.track_oaspl and acoustics_available()
+        self._oaspl_fn = None
         lo = np.concatenate([[settings.rpm_bounds[0]], np.full(NUM_CP, settings.chord_bounds[0]),
                              np.full(NUM_CP, settings.twist_bounds[0])])
         hi = np.concatenate([[settings.rpm_bounds[1]], np.full(NUM_CP, settings.chord_bounds[1]),
@@ -193,7 +197,7 @@ class DesignProblem:
         initial = self._outputs(self._x0)
         self.initial_outputs = dict(zip(OUTPUT_NAMES, initial.tolist()))
         self.thrust_target = float(settings.thrust_target or self.initial_outputs["thrust"])
-        self.oaspl_limit = self.initial_outputs["oaspl"] - settings.oaspl_reduction_db
+        self.oaspl_limit = (self.initial_outputs["oaspl"] - settings.oaspl_reduction_db) if settings.acoustic else None
         names, kinds = ["thrust"], ["eq"]
         if settings.concavity:
             names += ["chord_concavity", "twist_concavity"]
@@ -338,13 +342,22 @@ class DesignProblem:
         values, _ = self._evaluate_cached(x, need_jacobian=False)
         out = dict(zip(OUTPUT_NAMES, values.tolist()))
         if not self._with_oaspl:
-            out["oaspl"] = None
+            out["oaspl"] = self.oaspl(x) if self._report_oaspl else None
         design = self.design_from_x(x)
         f, g, _, _ = self._assemble(values, np.zeros((len(values), self.num_variables)))
         out.update(rpm=float(omega_to_rpm(design.omega)), omega=float(design.omega),
                    chord_cp=np.asarray(design.chord_cp).tolist(), twist_cp=np.asarray(design.twist_cp).tolist(),
                    objective=f, constraints=dict(zip(self.constraint_names, g.tolist())))
         return out
+
+    def oaspl(self, x) -> float:
+        """OASPL [dB] at the case's microphone for design x (forward only, compiled once)."""
+        if not acoustics_available():
+            raise ValueError("oaspl needs proprotor_jax.acoustics, which is not available")
+        if self._oaspl_fn is None:
+            self._oaspl_fn = jax.jit(lambda xx: analyze(self._design_traced(xx), self.settings,
+                                                        with_oaspl=True)["oaspl"])
+        return float(self._oaspl_fn(jnp.asarray(self._check_x(x))))
 
     def details(self, x) -> dict:
         """Per-station distributions (radii, chord, twist, Np, Tp, alpha, cl, cd, ...) at x.

@@ -22,6 +22,9 @@ class HistoryWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if resume and self.path.is_file():
             self.records = read_history(self.path)
+            # rewrite the complete records only: a line torn by a crash must not swallow the
+            # first record appended after it
+            self.path.write_text("".join(json.dumps(r) + "\n" for r in self.records))
         else:
             self.path.write_text("")
 
