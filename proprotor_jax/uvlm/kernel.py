@@ -22,8 +22,9 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-FOUR_PI = 4.0 * jnp.pi
+FOUR_PI = 4.0 * np.pi
 # Floors [m^2] and [m^4]: far below any geometric length of interest (1e-12 m, 1e-24 m^4),
 # they only matter at exact coincidences (a node on its own segment, zero-length segments).
 _LENGTH2_FLOOR = 1e-24

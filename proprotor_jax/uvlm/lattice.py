@@ -38,13 +38,15 @@ class SurfaceGeometry(NamedTuple):
     """Lattice geometry of one or several surfaces (leading batch dims ``...``).
 
     ring_nodes: (..., m+1, n+1, 3) vortex-ring corners [m]; collocation: (..., m, n, 3);
-    normals: (..., m, n, 3) unit; areas: (..., m, n) panel areas [m^2].
+    normals: (..., m, n, 3) unit; areas: (..., m, n) panel areas [m^2];
+    trailing_edge: (..., n+1, 3) trailing-edge points of the surface [m].
     """
 
     ring_nodes: jnp.ndarray
     collocation: jnp.ndarray
     normals: jnp.ndarray
     areas: jnp.ndarray
+    trailing_edge: jnp.ndarray
 
 
 def surface_from_panel_nodes(panel_nodes, te_offset) -> SurfaceGeometry:
@@ -60,7 +62,7 @@ def surface_from_panel_nodes(panel_nodes, te_offset) -> SurfaceGeometry:
     d2 = p[..., :-1, 1:, :] - p[..., 1:, :-1, :]
     cr = jnp.cross(d1, d2)
     norm = jnp.linalg.norm(cr, axis=-1)
-    return SurfaceGeometry(ring, colloc, cr / norm[..., None], 0.5 * norm)
+    return SurfaceGeometry(ring, colloc, cr / norm[..., None], 0.5 * norm, p[..., -1, :, :])
 
 
 def ring_corners(ring_nodes):

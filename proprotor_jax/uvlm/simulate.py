@@ -52,7 +52,7 @@ from .wake import (
     truncate_wake,
 )
 
-X_HAT = jnp.array([1.0, 0.0, 0.0])
+X_HAT = np.array([1.0, 0.0, 0.0])  # NumPy: module constants must not become tracers
 
 
 class UVLMResult(eqx.Module):
@@ -264,10 +264,10 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         initial_wake: "helix" (rotor default: prescribed initial wake, see module docs) or
             "none" (impulsive start; wing-alone default).
         initial_wake_revolutions: length of the initial wake (rotor revolutions).
-        core_radius: initial core radius rc0 [m] of wake segments (and of bound segments seen
-            by wake nodes); default 0.03 x the mean chord (as PteraSoftware).
-        bound_core_radius: core radius [m] of bound segments for the influence matrix and the
-            loads; default = core_radius.
+        core_radius: initial core radius rc0 [m] of wake segments; default 0.03 x the mean
+            chord (as PteraSoftware).
+        bound_core_radius: core radius [m] of bound segments (influence matrix, loads, and
+            their induced velocity at wake nodes); default = core_radius.
         squire: Squire's parameter a1 in rc^2 = rc0^2 + 4 * 1.25643 (nu + a1 |Gamma|) age.
         trailing_edge_offset: the last ring's aft segment lies this fraction of the step's
             travel behind the trailing edge (0.25 as PteraSoftware; K&P use 0.2-0.3).
@@ -453,8 +453,7 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         a = influence_matrix(geo.collocation.reshape(-1, 3), geo.normals.reshape(-1, 3), g, geo, bound_core2)
         lus.append(jax.scipy.linalg.lu_factor(a))
     prescribed = [(v_inf + induced_axial) if g.kind == "rotor" else v_inf for g in groups]
-    ctx = StepContext(groups, dt, air, corrections, core2_fn, bound_core2,
-                      jnp.asarray(core_radius, dtype=jnp.float64) ** 2, free_wake,
+    ctx = StepContext(groups, dt, air, corrections, core2_fn, bound_core2, free_wake,
                       wake_velocity == "axial", prescribed, lus, block)
 
     # ---- march, chunk by chunk ----

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import jax
+import numpy as np
 import jax.numpy as jnp
 
 from .corrections import apply_strip_corrections
@@ -30,7 +31,7 @@ from .kernel import Segments, induced_velocity, ring_influence
 from .lattice import SurfaceGeometry, ring_corners, rotation_about_minus_x, rotor_body_velocity
 from .wake import grid_segment_strengths, grid_segments, shed_and_convect
 
-X_HAT = jnp.array([1.0, 0.0, 0.0])
+X_HAT = np.array([1.0, 0.0, 0.0])  # NumPy: module constants must not become tracers
 
 
 def _rotate(rot, x):
@@ -63,6 +64,7 @@ class Group:
             _rotate(rot, self.ref.collocation) + sh,
             _rotate(rot, self.ref.normals),
             self.ref.areas,
+            _rotate(rot, self.ref.trailing_edge) + shift[:, None, :],
         )
 
     def kinematic(self, points, t):
@@ -94,6 +96,7 @@ class RotorGroup(Group):
             _rotate(rot0, jnp.broadcast_to(ref_blade.collocation, (self.num_stored,) + ref_blade.collocation.shape)),
             _rotate(rot0, jnp.broadcast_to(ref_blade.normals, (self.num_stored,) + ref_blade.normals.shape)),
             jnp.broadcast_to(ref_blade.areas, (self.num_stored,) + ref_blade.areas.shape),
+            _rotate(rot0, jnp.broadcast_to(ref_blade.trailing_edge, (self.num_stored,) + ref_blade.trailing_edge.shape)),
         )
         self.m, self.n = ref_blade.areas.shape
         if symmetric:
@@ -153,18 +156,23 @@ def influence_matrix(targets, normals, group: Group, geom: SurfaceGeometry, core
     return jnp.einsum("nrk,nk->nr", vel, normals)
 
 
-def segment_midpoints(ring_nodes):
+def segment_midpoints(ring_nodes, trailing_edge=None):
     """Midpoints and vectors of the bound segments used for loads: spanwise rows 0..m
-    (S, m+1, n, 3) and chordwise columns (S, m, n+1, 3)."""
+    (S, m+1, n, 3) and chordwise columns (S, m, n+1, 3). With ``trailing_edge`` (S, n+1, 3)
+    the last row's chordwise legs end at the trailing edge: their part behind it (the
+    trailing-edge offset) belongs to the force-free wake (it is up to a chord long on a rotor
+    at 20 steps per revolution)."""
     span_a, span_b = ring_nodes[..., :, :-1, :], ring_nodes[..., :, 1:, :]
     ch_a, ch_b = ring_nodes[..., :-1, :, :], ring_nodes[..., 1:, :, :]
+    if trailing_edge is not None:
+        ch_b = jnp.concatenate([ch_b[..., :-1, :, :], trailing_edge[..., None, :, :]], axis=-3)
     return (0.5 * (span_a + span_b), span_b - span_a, 0.5 * (ch_a + ch_b), ch_b - ch_a)
 
 
 class StepContext:
     """Everything the step needs that is fixed during the run (closed over by the scan)."""
 
-    def __init__(self, groups, dt, air, corrections, core2_fn, bound_core2, wake_core0_2,
+    def __init__(self, groups, dt, air, corrections, core2_fn, bound_core2,
                  free_wake, axial_only, prescribed_speeds, const_lu, block):
         self.groups = groups
         self.dt = dt
@@ -172,7 +180,6 @@ class StepContext:
         self.corrections = corrections
         self.core2_fn = core2_fn
         self.bound_core2 = bound_core2
-        self.wake_core0_2 = wake_core0_2
         self.free_wake = free_wake
         self.axial_only = axial_only
         self.prescribed_speeds = prescribed_speeds
@@ -227,54 +234,60 @@ def make_step(ctx: StepContext, capacities):
             parts.append(g.with_images(s))
         return Segments.concatenate(parts)
 
+    def split(values, shapes):
+        out, off = [], 0
+        for shp in shapes:
+            cnt = math.prod(shp[:-1])
+            out.append(values[off:off + cnt].reshape(shp))
+            off += cnt
+        return out
+
     def step(carry, _):
         wakes, gamma_prev, t = carry
         geoms = [g.geometry(t) for g in groups]
-        mids = [segment_midpoints(geo.ring_nodes) for geo in geoms]
+        mids = [segment_midpoints(geo.ring_nodes, geo.trailing_edge) for geo in geoms]
         wsegs = wake_segments(wakes)
 
-        # 2. wake-induced velocity at collocation points and load points (one kernel call)
-        tg, sizes = [], []
-        for geo, (sm, _, cm, _) in zip(geoms, mids):
-            for arr in (geo.collocation, sm, cm):
-                tg.append(_flat(arr))
-                sizes.append(arr.shape)
-        v_w = induced_velocity(jnp.concatenate(tg), wsegs, ctx.block)
-        pieces, off = [], 0
-        for shp in sizes:
-            cnt = math.prod(shp[:-1])
-            pieces.append(v_w[off:off + cnt].reshape(shp))
-            off += cnt
+        # 2. wake-induced velocity at the collocation points and at one point per strip
+        #    (the first row's 1/4-chord midpoints: effective inflow of the strip corrections)
+        shapes1 = []
+        for geo, (sm, _, _, _) in zip(geoms, mids):
+            shapes1 += [geo.collocation.shape, sm[:, 0].shape]
+        tg1 = jnp.concatenate([_flat(x) for geo, (sm, _, _, _) in zip(geoms, mids)
+                               for x in (geo.collocation, sm[:, 0])])
+        p1 = split(induced_velocity(tg1, wsegs, ctx.block), shapes1)
         rhs = []
         for gi, (g, geo) in enumerate(zip(groups, geoms)):
-            vc = pieces[3 * gi]
-            v = g.kinematic(geo.collocation, t) + vc
+            v = g.kinematic(geo.collocation, t) + p1[2 * gi]
             rhs.append(-jnp.sum(v * geo.normals, axis=-1).reshape(-1))
 
         # 3. solve
         gam_flat = _solve(ctx, geoms, rhs)
         gammas = [gf.reshape(g.num_stored, g.m, g.n) for g, gf in zip(groups, gam_flat)]
 
-        # 4. loads
-        bsegs_small = bound_segments(geoms, gammas, ctx.bound_core2)
-        mid_pts = jnp.concatenate([jnp.concatenate([_flat(sm), _flat(cm)]) for sm, _, cm, _ in mids])
-        v_b = induced_velocity(mid_pts, bsegs_small, ctx.block)
+        # 4.+5. one kernel call: total induced velocity at the load points and the wake nodes
+        bsegs = bound_segments(geoms, gammas, ctx.bound_core2)
+        shapes2 = []
+        tg2 = []
+        for sm, _, cm, _ in mids:
+            shapes2 += [sm.shape, cm.shape]
+            tg2 += [_flat(sm), _flat(cm)]
+        if ctx.free_wake:
+            for w in wakes:
+                shapes2.append(w.nodes[:, :-1].shape)
+                tg2.append(_flat(w.nodes[:, :-1]))
+        p2 = split(induced_velocity(jnp.concatenate(tg2), Segments.concatenate([bsegs, wsegs]),
+                                    ctx.block), shapes2)
         out = {}
-        off = 0
         for gi, (g, geo, (sm, sv, cm, cv), gam, gp) in enumerate(zip(groups, geoms, mids, gammas, gamma_prev)):
-            cnt_s = sm.size // 3
-            cnt_c = cm.size // 3
-            vb_s = v_b[off:off + cnt_s].reshape(sm.shape)
-            vb_c = v_b[off + cnt_s:off + cnt_s + cnt_c].reshape(cm.shape)
-            off += cnt_s + cnt_c
-            vw_s, vw_c = pieces[3 * gi + 1], pieces[3 * gi + 2]
+            v_s, v_c = p2[2 * gi], p2[2 * gi + 1]
             kin_s, kin_c = g.kinematic(sm, t), g.kinematic(cm, t)
             g_span, g_chord = grid_segment_strengths(gam)
             # trailing-edge line: bound aft segment (-Gamma_TE) plus the front segment of
             # wake row 0 (+Gamma_TE of the previous step), as PteraSoftware 5.1
             g_span = g_span.at[:, -1].add(gp[:, -1])
-            f_s = air.density * g_span[..., None] * jnp.cross(kin_s + vw_s + vb_s, sv)
-            f_c = air.density * g_chord[..., None] * jnp.cross(kin_c + vw_c + vb_c, cv)
+            f_s = air.density * g_span[..., None] * jnp.cross(kin_s + v_s, sv)
+            f_c = air.density * g_chord[..., None] * jnp.cross(kin_c + v_c, cv)
             fc_col = f_c.sum(axis=1)  # (S, n+1, 3)
             strip = f_s.sum(axis=1) + 0.5 * (fc_col[:, :-1] + fc_col[:, 1:])
             strip = strip.at[:, 0].add(0.5 * fc_col[:, 0]).at[:, -1].add(0.5 * fc_col[:, -1])
@@ -282,8 +295,8 @@ def make_step(ctx: StepContext, capacities):
             strip = strip + unsteady.sum(axis=1)
             span_dir = geo.ring_nodes[:, 0, 1:] - geo.ring_nodes[:, 0, :-1]
             span_dir = span_dir / jnp.linalg.norm(span_dir, axis=-1, keepdims=True)
-            v_kin_strip = kin_s[:, :-1].mean(axis=1)
-            v_eff_strip = (kin_s + vw_s)[:, :-1].mean(axis=1)
+            v_kin_strip = kin_s[:, 0]
+            v_eff_strip = kin_s[:, 0] + p1[2 * gi + 1]
             force, info = apply_strip_corrections(
                 ctx.corrections, strip, gam[:, -1, :], v_kin_strip, v_eff_strip, span_dir,
                 g.chords, g.widths, air, g.coefficients, g.max_lift)
@@ -291,7 +304,7 @@ def make_step(ctx: StepContext, capacities):
                 rot, _ = g.pose(t)
                 rot = jnp.einsum("sij,sjk->sik", rot, rotation_about_minus_x(g.base_azimuth))
                 # direction of motion of blade points at azimuth psi: R(psi) (0, 0, -1)
-                motion = jnp.einsum("sij,j->si", rot, jnp.array([0.0, 0.0, -1.0]))
+                motion = jnp.einsum("sij,j->si", rot, np.array([0.0, 0.0, -1.0]))
                 np_ = -force[..., 0] / g.widths
                 tp_ = -jnp.einsum("snk,sk->sn", force, motion) / g.widths
                 if g.symmetric:
@@ -306,23 +319,15 @@ def make_step(ctx: StepContext, capacities):
                 out["wing_strip_force"] = force[0]
                 out["wing_strip_cl"] = info["cl"][0]
 
-        # 5. convection and shedding (velocities at the wake nodes at t_n)
+        # 5. convection (velocities at the wake nodes at t_n) and shedding
         new_wakes = []
-        if ctx.free_wake:
-            bsegs_core = Segments(bsegs_small.a, bsegs_small.b, bsegs_small.gamma,
-                                  jnp.full_like(bsegs_small.gamma, ctx.wake_core0_2))
-            allsegs = Segments.concatenate([bsegs_core, wsegs])
-            pts = jnp.concatenate([_flat(w.nodes[:, :-1]) for w in wakes])
-            v_nodes = induced_velocity(pts, allsegs, ctx.block)
-            if ctx.axial_only:
-                v_nodes = v_nodes * X_HAT
-        off = 0
         for gi, (g, w) in enumerate(zip(groups, wakes)):
             shp = w.nodes[:, :-1].shape
             if ctx.free_wake:
-                cnt = w.nodes[:, :-1].size // 3
-                vel = g.v_inf * X_HAT + v_nodes[off:off + cnt].reshape(shp)
-                off += cnt
+                induced = p2[2 * len(groups) + gi]
+                if ctx.axial_only:
+                    induced = induced * X_HAT
+                vel = g.v_inf * X_HAT + induced
             else:
                 vel = jnp.broadcast_to(ctx.prescribed_speeds[gi] * X_HAT, shp)
             te_next = g.geometry(t + dt).ring_nodes[:, -1]
