@@ -1,0 +1,140 @@
+"""UVLM wings: steady lattice vs the reference table, impulsive start vs the PteraSoftware
+replica (K&P Fig. 13.34), large-AR trend toward Wagner, bad input.
+
+Budget: about 60 s on 2 cores (the steady lattices run eagerly; two compiled time marches).
+"""
+
+import equinox as eqx
+import jax
+import numpy as np
+import pytest
+from conftest import read_csv
+
+import proprotor_jax as pj
+
+ALPHA = np.deg2rad(1.0)
+# one compilation per mesh (wings of equal panel counts share it)
+_steady_cl = eqx.filter_jit(lambda w: pj.uvlm.steady_wing(w, 10.0)["lift_coefficient"])
+
+
+def _cla(ar, ns, nc, spacing):
+    w = pj.uvlm.Wing.rectangle(span=float(ar), chord=1.0, incidence=ALPHA, side=1, num_span=ns,
+                               num_chord=nc, spacing=spacing)
+    return float(_steady_cl(w)) / np.sin(ALPHA)
+
+
+def test_steady_rectangular_wings_vs_reference_table(reference_dir):
+    tab = read_csv(reference_dir / "uvlm" / "cla_rectangular_wings_numpy_vlm.csv")
+    rows = []
+    for ar in (4, 8, 20):
+        k = int(np.nonzero(tab["AR"] == ar)[0][0])
+        conv = tab["vlm_160x16"][k]
+        meshes = [(12, 2, "cosine"), (24, 4, "cosine"), (40, 4, "cosine")]
+        vals = [_cla(ar, *m) for m in meshes]
+        errs = [v / conv - 1 for v in vals]
+        rows.append((ar, vals, errs))
+        print(f"AR {ar}: converged (160x16) {conv:.4f}; " + "; ".join(
+            f"{m[0]}x{m[1]} {v:.4f} ({100 * e:+.2f} %)" for m, v, e in zip(meshes, vals, errs)))
+        # converging toward the table with refinement
+        assert all(abs(errs[i + 1]) < abs(errs[i]) for i in range(len(errs) - 1))
+        # the independent horseshoe lattice at the same meshes (same discretization) agrees
+        np.testing.assert_allclose(vals[2], tab["vlm_40x4"][k], rtol=2e-4)
+        # within 2 % of the converged value at 40x4; at 24x4 the lattice itself is 1-2.5 % high
+        assert abs(errs[2]) < 0.02
+        assert abs(errs[1]) < (0.025 if ar == 4 else 0.02)
+
+
+@pytest.mark.slow
+def test_steady_rectangular_wings_fine_mesh(reference_dir):
+    tab = read_csv(reference_dir / "uvlm" / "cla_rectangular_wings_numpy_vlm.csv")
+    for ar in (4, 8, 20):
+        k = int(np.nonzero(tab["AR"] == ar)[0][0])
+        val = _cla(ar, 80, 10, "cosine")
+        print(f"AR {ar}: 80x10 {val:.4f} ({100 * (val / tab['vlm_160x16'][k] - 1):+.2f} % vs 160x16)")
+        np.testing.assert_allclose(val, tab["vlm_80x10"][k], rtol=2e-4)
+
+
+def test_bertin_smith_swept_wing():
+    a = ALPHA
+    w = pj.uvlm.Wing(leading_edges=[(2.5, -2.5, 0), (0, 0, 0), (2.5, 2.5, 0)], chords=[1, 1, 1],
+                     incidences=[a, a, a], num_span=8, num_chord=1)
+    cla = float(_steady_cl(w)) / np.sin(a)
+    print(f"Bertin & Smith 4x1 per semispan: {cla:.4f} /rad (textbook 3.443)")
+    assert abs(cla / 3.443 - 1) < 0.01
+
+
+def _impulsive(ar, steps, free):
+    w = pj.uvlm.Wing.rectangle(span=float(ar), chord=1.0, incidence=np.deg2rad(5.0), side=1,
+                               num_span=26, num_chord=4)
+    kw = dict(wing=w, v_inf=10.0, num_steps=steps, dt=1.0 / 16 / 10.0,
+              corrections=pj.uvlm.Corrections.none(), free_wake=free, wake_chunks=2)
+    return np.asarray(jax.jit(lambda: pj.uvlm.simulate(**kw).wing_lift_coefficient)())
+
+
+@pytest.mark.parametrize("wake,ar,steps", [("prescribed", 8, 32), ("free", 4, 24)])
+def test_impulsive_start_vs_pterasoftware(reference_dir, wake, ar, steps):
+    ref = read_csv(reference_dir / "uvlm" / f"kp_fig13_34_ptera_replica_{wake}.csv")[f"CL_AR{ar}"][:steps]
+    cl = _impulsive(ar, steps, wake == "free")
+    err = np.abs(cl / ref - 1)
+    print(f"{wake} AR{ar}: step 0 {cl[0]:.5f} vs {ref[0]:.5f}; max rel err steps >= 1: {err[1:].max():.2e}")
+    assert err[1:].max() < 0.02
+    assert err[0] < 0.02  # the apparent-mass spike of the first step, too
+
+
+@pytest.mark.slow
+def test_impulsive_start_vs_pterasoftware_full_history(reference_dir):
+    for wake in ("prescribed", "free"):
+        ref = read_csv(reference_dir / "uvlm" / f"kp_fig13_34_ptera_replica_{wake}.csv")
+        for ar in (4, 8, 12, 20):
+            cl = _impulsive(ar, 160, wake == "free")
+            err = np.abs(cl / ref[f"CL_AR{ar}"] - 1)
+            print(f"{wake} AR{ar}: max rel err steps >= 1: {err[1:].max():.2e}")
+            assert err[1:].max() < 0.02
+
+
+def test_large_aspect_ratio_tends_to_wagner(reference_dir):
+    wg = read_csv(reference_dir / "uvlm" / "wagner_table.csv")
+
+    @eqx.filter_jit
+    def run(w):
+        steady = pj.uvlm.steady_wing(w, 1.0)["lift_coefficient"]
+        sim = pj.uvlm.simulate(wing=w, v_inf=1.0, num_steps=41, dt=1.0 / 8,
+                               corrections=pj.uvlm.Corrections.none(), free_wake=False,
+                               wake_chunks=1)
+        return sim.wing_lift_coefficient / steady, sim.time
+
+    worst = []
+    for ar in (8, 100):
+        w = pj.uvlm.Wing.rectangle(span=float(ar), chord=1.0, incidence=np.deg2rad(2.0), side=1,
+                                   num_span=16, num_chord=4, spacing="cosine")
+        ratio, time = (np.asarray(x) for x in run(w))
+        s = 2.0 * time
+        phi = np.interp(s, wg["s_semichords"], wg["phi_exact_numeric"])
+        err = np.abs(ratio - phi)[4:]  # s >= 1
+        worst.append(err.max())
+        print(f"AR {ar}: CL/CL_steady at s = 1, 4, 10: {ratio[[4, 16, 40]].round(3)}, "
+              f"Wagner {phi[[4, 16, 40]].round(3)}, max |diff| (s >= 1) {err.max():.3f}")
+    assert worst[1] < worst[0]
+    assert worst[1] < 0.08
+
+
+def test_wing_bad_input():
+    with pytest.raises(ValueError, match="num_span"):
+        pj.uvlm.Wing.rectangle(span=1.0, chord=0.2, incidence=0.0, num_span=0)
+    with pytest.raises(ValueError, match="chords"):
+        pj.uvlm.Wing(leading_edges=[(0, 0, 0), (0, 1, 0)], chords=[0.2, -0.1], incidences=[0, 0])
+    with pytest.raises(ValueError, match="side"):
+        pj.uvlm.Wing.rectangle(span=1.0, chord=0.2, incidence=0.0, side=0)
+    w = pj.uvlm.Wing.rectangle(span=1.0, chord=0.2, incidence=0.05)
+    with pytest.raises(ValueError, match="num_steps"):
+        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=0, dt=0.01)
+    with pytest.raises(ValueError, match="dt"):
+        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=-0.01)
+    with pytest.raises(ValueError, match="core_radius"):
+        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, core_radius=-1.0)
+    with pytest.raises(ValueError, match="squire"):
+        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, squire=-1.0)
+    with pytest.raises(ValueError, match="trailing_edge_offset"):
+        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, trailing_edge_offset=0.0)
+    with pytest.raises(ValueError, match="initial_wake"):
+        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, initial_wake="helix")
