@@ -7,13 +7,17 @@ microphone (4.3456, 2.2735, 2.7095) m moving with the rotor; default discretizat
 Also 100 observers at once (one vmapped call). Times are after compilation (median of
 repeats); compile times are reported separately.
 
-Run: /tmp/venv/bin/python experiments/benchmarks/acoustics.py
+Run: /tmp/venv/bin/python experiments/benchmarks/acoustics.py [--figures]
+(--figures also writes the baseline's directivity, time history and spectrum to
+experiments/figures/acoustics_*.png)
 """
 
 from __future__ import annotations
 
 import os
+import pathlib
 import platform
+import sys
 import time
 
 import jax
@@ -76,6 +80,22 @@ def main():
     print(f"{'case':<38} {'compile [s]':>12} {'run [ms]':>10}")
     for label, c, t in rows:
         print(f"{label:<38} {c:12.2f} {1e3 * t:10.2f}")
+
+    if "--figures" in sys.argv:
+        from proprotor_jax.plotting.acoustics import plot_directivity, plot_history, plot_spectrum
+
+        out = pathlib.Path(__file__).resolve().parents[1] / "figures"
+        out.mkdir(exist_ok=True)
+        hist = pj.acoustics.steady_rotor_noise(rotor, Np, Tp, omega, V_INF, MIC, True, air)
+        plot_history(hist, out / "acoustics_baseline_history.png", title="baseline, study microphone")
+        plot_spectrum(hist, out / "acoustics_baseline_spectrum.png", num_blades=3)
+        fixed = pj.acoustics.directivity(rotor, Np, Tp, omega, V_INF, obs100, air,
+                                         observer_moves_with_rotor=False)
+        plot_directivity(np.asarray(angles), np.stack([np.asarray(value100(*args100)), np.asarray(fixed)]),
+                         out / "acoustics_baseline_directivity.png",
+                         title=f"baseline OASPL [dB], r = {float(jnp.linalg.norm(MIC)):.2f} m, 0 deg = +x",
+                         labels=["moving with the rotor", "fixed in the air"])
+        print(f"figures written to {out}")
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._validate import as_concrete_array, is_concrete
+from .._validate import as_concrete_array
 from ..atmosphere import Atmosphere
 from ..geometry import NACA0012_AREA_PER_CHORD2, Rotor
 from .advanced_time import ConstantVelocityObserver
@@ -114,7 +114,6 @@ def _check_inputs(rotor, omega, v_inf, observer, moves, air, area_per_chord2, bl
         raise ValueError(f"rotor must be a proprotor_jax.Rotor, got {type(rotor)}")
     if not isinstance(air, Atmosphere):
         raise ValueError(f"air must be a proprotor_jax.Atmosphere, got {type(air)}")
-    n = rotor.num_stations
     om = _scalar(omega, "omega", positive=True)
     v = _scalar(v_inf, "v_inf")
     _scalar(area_per_chord2, "area_per_chord2", positive=True)

@@ -75,6 +75,9 @@ def plot_directivity(angles, levels, path, title=None, labels=None):
         ax.plot(angles, lv, marker="o", ms=3, label=None if labels is None else labels[i])
     ax.set_thetamin(float(np.rad2deg(angles.min())))
     ax.set_thetamax(float(np.rad2deg(angles.max())))
+    finite = levels[np.isfinite(levels)]
+    top = 5.0 * np.ceil(finite.max() / 5.0)
+    ax.set_rlim(max(5.0 * np.floor(finite.min() / 5.0), top - 40.0), top)  # a 40 dB range
     ax.set_xlabel("OASPL [dB]")
     if labels is not None:
         ax.legend(loc="lower left")
