@@ -1,0 +1,51 @@
+"""Exact reverse-mode gradients of UVLM thrust and torque vs central finite differences.
+
+Coarse configuration (6 stations, 1 revolution of 8 steps, free wake, all corrections): one
+forward and one reverse compilation, about 60 s on 2 cores. The paper-size check is slow.
+Chord control points are perturbed away from ties (PCHIP is one-sided at equal values).
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import assert_gradient_matches, central_difference_study
+
+import proprotor_jax as pj
+
+BASE = pj.baseline_design()
+CHORD = np.asarray(BASE.chord_cp) * np.array([0.8, 0.95, 1.05, 1.1, 1.0, 0.85])
+
+
+def _make(num_stations, revs, spr, **kw):
+    def f(x):
+        d = pj.Design(omega=x[0], chord_cp=x[1:7], twist_cp=x[7:13], cp_radii=BASE.cp_radii)
+        rotor = pj.rotor_from_design(d, num_stations=num_stations)
+        sim = pj.uvlm.simulate(rotor=rotor, v_inf=37.432, omega=d.omega, num_revolutions=revs,
+                               steps_per_revolution=spr, **kw)
+        return jnp.stack([sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution])
+    return f
+
+
+def _check(f, rtol, steps):
+    x0 = np.concatenate([[float(BASE.omega)], CHORD, np.asarray(BASE.twist_cp)])
+    fj = jax.jit(f)
+    vjp = jax.jit(lambda x, ct: jax.vjp(f, x)[1](ct)[0])
+    grads = [np.asarray(vjp(jnp.asarray(x0), jnp.asarray(ct))) for ct in ([1.0, 0.0], [0.0, 1.0])]
+    scale = np.abs(x0)
+    dirs = {"rpm": np.eye(13)[0], "chord_cp[2]": np.eye(13)[3], "twist_cp[4]": np.eye(13)[11],
+            "all 13": np.random.default_rng(7).normal(size=13)}
+    for name, d in dirs.items():
+        d = d * scale
+        exact = np.array([g @ d for g in grads])
+        study = central_difference_study(fj, x0, d, steps=steps)
+        assert_gradient_matches(exact, study, rtol=rtol, label=f"thrust/torque along {name}")
+
+
+def test_gradients_coarse_free_wake():
+    _check(_make(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5), 1e-5, (1e-4, 1e-5, 1e-6))
+
+
+@pytest.mark.slow
+def test_gradients_paper_size():
+    _check(_make(20, 3, 20), 1e-5, (1e-5, 1e-6))

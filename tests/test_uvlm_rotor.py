@@ -1,0 +1,126 @@
+"""UVLM rotor: symmetry, periodicity, BEMT comparison, rotor + wing, bad input, no retrace.
+
+Coarse configurations (6-8 stations, 1-2 revolutions of 8-12 steps): about 90 s on 2 cores.
+The paper-size baseline run is marked slow.
+"""
+
+import equinox as eqx
+import jax
+import numpy as np
+import pytest
+
+import proprotor_jax as pj
+
+V, OMEGA = 37.432, 733.04
+
+
+def _rotor(n):
+    return pj.rotor_from_design(pj.baseline_design(), num_stations=n)
+
+
+@eqx.filter_jit
+def _run(rotor, wing=None, **kw):
+    return pj.uvlm.simulate(rotor=rotor, wing=wing, v_inf=V, omega=OMEGA, **kw)
+
+
+def test_symmetry_equals_full_blade_set():
+    r = _rotor(6)
+    kw = dict(num_revolutions=1, steps_per_revolution=8, wake_chunks=1, initial_wake_revolutions=0.5)
+    sym = _run(r, symmetry=True, **kw)
+    full = _run(r, symmetry=False, **kw)
+    np.testing.assert_allclose(np.asarray(sym.thrust), np.asarray(full.thrust), rtol=1e-10)
+    np.testing.assert_allclose(np.asarray(sym.Np), np.asarray(full.Np), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(sym.Tp), np.asarray(full.Tp), rtol=1e-9, atol=1e-9)
+    # every blade carries the same loads in axial flow; thrust = sum over blades of Np dr
+    dr = np.asarray(r.segment_lengths())
+    np.testing.assert_allclose(np.asarray(full.thrust), (np.asarray(full.Np) * dr).sum(axis=(1, 2)), rtol=1e-12)
+
+
+def test_coarse_rotor_periodic_and_close_to_bemt():
+    r = _rotor(8)
+    sim = _run(r, num_revolutions=2, steps_per_revolution=12, wake_chunks=1)
+    per = sim.periodicity()
+    t, q = float(sim.mean_thrust_last_revolution), float(sim.mean_torque_last_revolution)
+    bemt = pj.bemt.solve(r, v_inf=V, omega=OMEGA, mach_correction=True, quadrature="segments")
+    print(f"coarse UVLM T {t:.3f} N Q {q:.4f} N m eta {float(sim.efficiency_last_revolution):.4f}; "
+          f"BEMT(PG, segments) T {float(bemt.thrust):.3f} Q {float(bemt.torque):.4f}; "
+          f"ratios {t / float(bemt.thrust):.3f} {q / float(bemt.torque):.3f}; periodicity {per}")
+    assert per["blade_passage"] < 0.01
+    assert 0.9 < t / float(bemt.thrust) < 1.3 and 0.9 < q / float(bemt.torque) < 1.3
+    np_, tp_ = sim.last_revolution_loads()
+    assert np_.shape == (12, 3, 8) and tp_.shape == (12, 3, 8)
+    assert np.all(np.asarray(np_) > 0) and np.all(np.asarray(tp_) > 0)
+
+
+def test_corrections_switch_and_act_as_documented():
+    r = _rotor(6)
+    kw = dict(num_revolutions=1, steps_per_revolution=8, wake_chunks=1, initial_wake_revolutions=0.5)
+    none = _run(r, corrections=pj.uvlm.Corrections.none(), **kw)
+    pg = _run(r, corrections=pj.uvlm.Corrections(viscous=False, stall=False), **kw)
+    allc = _run(r, **kw)
+    t0, t1, t2 = (float(s.mean_thrust_last_revolution) for s in (none, pg, allc))
+    q0, q2 = float(none.mean_torque_last_revolution), float(allc.mean_torque_last_revolution)
+    print(f"thrust inviscid {t0:.3f}, +PG {t1:.3f}, +viscous+stall {t2:.3f}; torque {q0:.4f} -> {q2:.4f}")
+    assert t1 > 1.03 * t0  # compressibility raises the loads (tip Mach ~0.67)
+    assert t2 < t1 and q2 > q0  # section drag lowers thrust, raises torque
+
+
+def test_rotor_with_wing_couples_both_ways():
+    r = _rotor(6)
+    rt = float(r.tip_radius)
+    wing = pj.uvlm.Wing.rectangle(span=2 * rt, chord=0.919 * rt, incidence=np.deg2rad(5.0),
+                                  tip_leading_edge=(rt / 4, 0.0, 0.0), side=-1, num_span=8,
+                                  num_chord=2)
+    kw = dict(num_revolutions=1, steps_per_revolution=12, wake_chunks=1, initial_wake_revolutions=0.5)
+    both = _run(r, wing, **kw)
+    alone = _run(r, **kw)
+    cl_both = np.asarray(both.wing_lift_coefficient)
+    print(f"wing CL with rotor {cl_both[-6:].round(4)}; rotor T with wing "
+          f"{float(both.mean_thrust_last_revolution):.3f} vs alone {float(alone.mean_thrust_last_revolution):.3f}")
+    assert np.all(np.isfinite(cl_both)) and np.all(np.isfinite(np.asarray(both.thrust)))
+    # the wing's lift changes with the rotor (its slipstream and swirl) and varies with azimuth
+    assert np.ptp(cl_both[-6:]) > 1e-4
+    assert abs(float(both.mean_thrust_last_revolution) / float(alone.mean_thrust_last_revolution) - 1) > 1e-4
+    # blades differ in the presence of the wing (no symmetry)
+    assert np.max(np.abs(np.asarray(both.Np[-1, 0] - both.Np[-1, 1]))) > 1e-6
+
+
+def test_bad_rotor_input():
+    r = _rotor(6)
+    rt = float(r.tip_radius)
+    with pytest.raises(ValueError, match="omega"):
+        pj.uvlm.simulate(rotor=r, v_inf=V, omega=-1.0)
+    with pytest.raises(ValueError, match="omega"):
+        pj.uvlm.simulate(rotor=r, v_inf=V)
+    with pytest.raises(ValueError, match="num_revolutions"):
+        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, num_revolutions=0)
+    with pytest.raises(ValueError, match="steps_per_revolution"):
+        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, steps_per_revolution=2.5)
+    with pytest.raises(ValueError, match="Mach"):
+        pj.uvlm.simulate(rotor=r, v_inf=V, omega=1200.0)
+    with pytest.raises(ValueError, match="initial_wake_revolutions"):
+        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, initial_wake_revolutions=-1)
+    with pytest.raises(ValueError, match="max_wake_rows"):
+        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, max_wake_rows=0)
+    with pytest.raises(ValueError, match="wake_velocity"):
+        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, wake_velocity="radial")
+    bad = pj.uvlm.Wing.rectangle(span=2 * rt, chord=0.3, incidence=0.0, tip_leading_edge=(0.0, 0.1, 0.0))
+    with pytest.raises(ValueError, match="wing"):
+        pj.uvlm.simulate(rotor=r, wing=bad, v_inf=V, omega=OMEGA)
+    good = pj.uvlm.Wing.rectangle(span=2 * rt, chord=0.3, incidence=0.0, tip_leading_edge=(rt / 4, 0, 0))
+    with pytest.raises(ValueError, match="symmetry"):
+        pj.uvlm.simulate(rotor=r, wing=good, v_inf=V, omega=OMEGA, symmetry=True)
+    with pytest.raises(ValueError, match="rotor and wing"):
+        pj.uvlm.simulate(v_inf=V)
+
+
+@pytest.mark.slow
+def test_paper_size_baseline_vs_bemt_and_periodic():
+    r = _rotor(20)
+    sim = _run(r, num_revolutions=3, steps_per_revolution=20)
+    per = sim.periodicity()
+    bemt = pj.bemt.solve(r, v_inf=V, omega=OMEGA, mach_correction=True, quadrature="segments")
+    t, q = float(sim.mean_thrust_last_revolution), float(sim.mean_torque_last_revolution)
+    print(f"paper size: UVLM T {t:.3f} Q {q:.4f}; BEMT T {float(bemt.thrust):.3f} Q {float(bemt.torque):.4f}; {per}")
+    assert per["blade_passage"] < 0.01
+    assert 0.85 < t / float(bemt.thrust) < 1.2
