@@ -46,6 +46,27 @@ def _optimize(args) -> int:
     return 0 if res.success else 1
 
 
+def _spectrum_figure(prob, x, path) -> str:
+    """Pressure spectrum at the case's microphone (steady loads of the case's model)."""
+    from . import acoustics
+    from .atmosphere import Atmosphere
+    from .geometry import rotor_from_design
+    from .plotting.acoustics import plot_spectrum
+
+    s = prob.settings
+    d = prob.details(x)
+    design = prob.design_from_x(x)
+    rotor = rotor_from_design(design, num_stations=s.num_stations)
+    air = Atmosphere(s.density, s.speed_of_sound, s.viscosity)
+    hist = acoustics.steady_rotor_noise(rotor, Np=d["Np"], Tp=d["Tp"], omega=float(design.omega), v_inf=s.v_inf,
+                                        observer=s.observer, observer_moves_with_rotor=s.observer_moves_with_rotor,
+                                        air=air)
+    pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
+    plot_spectrum(hist, path, num_blades=rotor.num_blades,
+                  title=f"{s.name}: {float(design.rpm):.0f} rpm, OASPL {float(acoustics.oaspl(hist)):.2f} dB")
+    return str(path)
+
+
 def _evaluate(args) -> int:
     import numpy as np
 
@@ -57,17 +78,8 @@ def _evaluate(args) -> int:
     out["case"] = prob.settings.name
     out["model"] = prob.settings.model
     out["thrust_target"] = prob.thrust_target
-    if args.figure and out.get("oaspl") is not None:
-        from .plotting.design import plot_design_comparison  # noqa: F401  (keeps imports lazy)
-
-        try:
-            from .plotting.acoustics import plot_observer_spectrum
-        except ImportError:
-            plot_observer_spectrum = None
-        if plot_observer_spectrum is not None:
-            d = prob.details(x)
-            plot_observer_spectrum(prob, x, d, args.figure)
-            out["spectrum_figure"] = str(args.figure)
+    if args.figure:
+        out["spectrum_figure"] = _spectrum_figure(prob, x, args.figure)
     print(json.dumps(out, indent=2))
     return 0
 

@@ -29,6 +29,7 @@ conservatism: KS exceeds the true maximum by at most ln(20)/rho = 0.03 in those 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import pathlib
 
@@ -178,18 +179,14 @@ class DesignProblem:
         self._with_oaspl = settings.acoustic
         self._report_oaspl = settings.track_oaspl and acoustics_available()
         self._oaspl_fn = None
-        lo = np.concatenate([[settings.rpm_bounds[0]], np.full(NUM_CP, settings.chord_bounds[0]),
-                             np.full(NUM_CP, settings.twist_bounds[0])])
-        hi = np.concatenate([[settings.rpm_bounds[1]], np.full(NUM_CP, settings.chord_bounds[1]),
-                             np.full(NUM_CP, settings.twist_bounds[1])])
-        self._lower_phys, self._span_phys = lo, hi - lo
+        self._lower_phys, self._span_phys = _physical_bounds(settings)
         self._cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
         self._initial_design = initial_design if initial_design is not None else _initial_design(settings)
         self._x0 = self.x_from_design(self._initial_design)
         if np.any(self._x0 < -1e-12) or np.any(self._x0 > 1 + 1e-12):
             raise ValueError(f"initial design lies outside the bounds (scaled x0 = {self._x0})")
         self._x0 = np.clip(self._x0, 0.0, 1.0)
-        self._outputs_and_jacobian = jax.jit(self._outputs_and_jacobian_impl)
+        self._outputs_and_jacobian = _compiled_outputs_and_jacobian(settings, self._with_oaspl)
         self._details = None
         self._cache = _Cache()
         self.num_evaluations = 0
@@ -252,8 +249,7 @@ class DesignProblem:
         return (p - self._lower_phys) / self._span_phys
 
     def _design_traced(self, x):
-        p = jnp.asarray(self._lower_phys) + jnp.asarray(self._span_phys) * x
-        return Design(rpm_to_omega(p[0]), p[1 : 1 + NUM_CP], p[1 + NUM_CP :], cp_radii=self._cp_radii)
+        return _design_from_scaled(x, self.settings)
 
     def _check_x(self, x) -> np.ndarray:
         try:
@@ -270,11 +266,6 @@ class DesignProblem:
     def _output_vector(self, x):
         out = analyze(self._design_traced(x), self.settings, with_oaspl=self._with_oaspl)
         return jnp.stack([out[k] for k in OUTPUT_NAMES])
-
-    def _outputs_and_jacobian_impl(self, x):
-        values, vjp = jax.vjp(self._output_vector, x)
-        jacobian = jax.vmap(vjp)(jnp.eye(values.shape[0]))[0]
-        return values, jacobian
 
     def _evaluate_cached(self, x, need_jacobian: bool):
         x = self._check_x(x)
@@ -371,6 +362,41 @@ class DesignProblem:
         """The fields result.json reports for a design: rpm, efficiency, thrust, oaspl, cps."""
         e = self.evaluate(x)
         return {k: e[k] for k in ("rpm", "efficiency", "thrust", "torque", "oaspl", "chord_cp", "twist_cp")}
+
+
+def _physical_bounds(settings: CaseSettings):
+    """(lower, upper - lower) of the 13 physical variables: rpm, chord_cp [m], twist_cp [rad]."""
+    lo = np.concatenate([[settings.rpm_bounds[0]], np.full(NUM_CP, settings.chord_bounds[0]),
+                         np.full(NUM_CP, settings.twist_bounds[0])])
+    hi = np.concatenate([[settings.rpm_bounds[1]], np.full(NUM_CP, settings.chord_bounds[1]),
+                         np.full(NUM_CP, settings.twist_bounds[1])])
+    return lo, hi - lo
+
+
+def _design_from_scaled(x, settings: CaseSettings) -> Design:
+    lower, span = _physical_bounds(settings)
+    p = jnp.asarray(lower) + jnp.asarray(span) * x
+    return Design(rpm_to_omega(p[0]), p[1 : 1 + NUM_CP], p[1 + NUM_CP :],
+                  cp_radii=TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS))
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool):
+    """The one compiled function of a case: x -> (outputs (7,), d outputs / dx (7, 13)).
+
+    Cached by the (frozen, hashable) settings, so every DesignProblem of the same case in a
+    process shares one compilation. One forward pass, one vectorized reverse pass.
+    """
+
+    def output_vector(x):
+        out = analyze(_design_from_scaled(x, settings), settings, with_oaspl=with_oaspl)
+        return jnp.stack([out[k] for k in OUTPUT_NAMES])
+
+    def outputs_and_jacobian(x):
+        values, vjp = jax.vjp(output_vector, x)
+        return values, jax.vmap(vjp)(jnp.eye(values.shape[0]))[0]
+
+    return jax.jit(outputs_and_jacobian)
 
 
 def _initial_design(settings: CaseSettings) -> Design:

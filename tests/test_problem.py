@@ -75,7 +75,7 @@ def test_concavity_constraints_and_their_gradients():
 
 
 def test_one_compilation_serves_many_points(case1):
-    before = case1._outputs_and_jacobian._cache_size()
+    before = case1._outputs_and_jacobian._cache_size()  # shared by every case-1 problem
     for s in np.linspace(0.1, 0.3, 4):
         case1.objective_and_constraints(np.full(13, s))
     assert case1._outputs_and_jacobian._cache_size() == max(before, 1)

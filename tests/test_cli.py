@@ -1,0 +1,42 @@
+"""The command line: optimize writes history, result.json and figures; evaluate prints JSON."""
+
+import json
+
+import pytest
+
+from proprotor_jax.cli import main
+
+REQUIRED = ("case", "model", "x", "success", "kkt", "iterations", "function_evaluations",
+            "gradient_evaluations", "wall_time_s", "initial", "final", "active_constraints")
+
+
+def test_optimize_case1_writes_results(case1_problem, tmp_path, capsys):
+    out = tmp_path / "case1"
+    assert main(["optimize", "case1", "--out", str(out), "--quiet"]) == 0
+    record = json.loads((out / "result.json").read_text())
+    for key in REQUIRED:
+        assert key in record, key
+    for key in ("rpm", "efficiency", "thrust", "oaspl", "chord_cp", "twist_cp"):
+        assert key in record["initial"] and key in record["final"]
+    assert record["success"] and record["kkt"]["stationarity"] <= 1e-6
+    assert record["final"]["oaspl"] < record["initial"]["oaspl"]
+    assert (out / "design.png").stat().st_size > 10_000 and (out / "convergence.png").stat().st_size > 10_000
+    lines = (out / "history.jsonl").read_text().splitlines()
+    assert len(lines) == record["iterations"]
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["success"] is True
+
+
+def test_evaluate_prints_json_with_oaspl(case1_problem, tmp_path, capsys):
+    fig = tmp_path / "spectrum.png"
+    assert main(["evaluate", "case1", "--figure", str(fig)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["rpm"] == pytest.approx(7000.0)
+    assert out["thrust"] == pytest.approx(case1_problem.thrust_target)
+    assert 60.0 < out["oaspl"] < 100.0
+    assert fig.stat().st_size > 10_000
+
+
+def test_bad_config_exits_with_a_message(tmp_path, capsys):
+    assert main(["evaluate", str(tmp_path / "missing.toml")]) == 2
+    assert "config" in capsys.readouterr().err
