@@ -49,6 +49,7 @@ class Config(NamedTuple):
     reynolds: corrections.SkinFriction | None = None
     bracket_points: int = 10
     iterations: int = 100
+    subdivisions: int = 16
 
 
 class StationInputs(eqx.Module):

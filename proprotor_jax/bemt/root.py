@@ -6,9 +6,11 @@
    hover and parked use two intervals ordered by the sign of theta, as CCBlade.jl). Each
    interval is sampled on ``bracket_points`` equally spaced angles, searched from the end
    CCBlade.jl starts from (Q2, Q4 backwards from -pi/2; parked: Q1 backwards from pi/2); the
-   first sign change in that order is the bracket. All samples are evaluated in one
-   vectorized residual call.
-2. Refine: safeguarded Newton steps (at most ``iterations``, stopping when every station
+   first sign change in that order is the bracket. Slots are searched one after the other,
+   each as one vectorized residual call over all stations, and only while some station still
+   lacks a bracket (usually one slot).
+2. Refine: one vectorized subdivision of every bracket (``subdivisions`` equal parts, the
+   first sign change kept), then safeguarded Newton steps (at most ``iterations``, stopping when every station
    has converged to round-off) from the regula-falsi point of the bracket (``rtsafe``: a step leaving the bracket or converging too slowly is replaced by
    bisection; every new residual tightens the bracket). dR/dphi comes from forward-mode AD.
 3. Differentiate: ``phi*`` is wrapped in a ``jax.custom_jvp`` implementing the implicit
@@ -71,28 +73,70 @@ def search_plan(inp: StationInputs):
 def bracket(inp: StationInputs, cfg: Config):
     """First sign change along the search plan.
 
+    The quadrant slots are searched one at a time (a ``while_loop`` that stops as soon as every
+    station has a bracket or has no slot left), so the usual case, a root in the first
+    quadrant, costs one residual evaluation on (n, bracket_points) samples.
+
     Returns (found (n,) bool, xa, fa, xb, fb (n,) each, x_best (n,)): the bracket ends in search
     order with their residuals, and the sampled angle of least |R| (fallback without bracket).
     """
     order, valid, backward = search_plan(inp)
-    q = jnp.asarray(_QUADRANTS)[order]  # (n, 4, 2)
-    lo, hi = q[..., 0:1], q[..., 1:2]
-    t = jnp.linspace(0.0, 1.0, cfg.bracket_points)
-    grid = jnp.where(backward[..., None], hi - (hi - lo) * t, lo + (hi - lo) * t)  # (n, 4, p)
-    n, p = grid.shape[0], cfg.bracket_points
-    f = evaluate(grid.reshape(n, 4 * p), inp, cfg).reshape(n, 4, p)
-    change = (f[..., :-1] * f[..., 1:] < 0) & valid[..., None]  # (n, 4, p - 1)
-    change = change.reshape(n, -1)
-    found = jnp.any(change, axis=1)
-    first = jnp.argmax(change, axis=1)
-    slot, k = first // (p - 1), first % (p - 1)
+    quadrants = jnp.asarray(_QUADRANTS)
+    n, p = order.shape[0], cfg.bracket_points
+    t = jnp.linspace(0.0, 1.0, p)
     rows = jnp.arange(n)
-    xa, xb = grid[rows, slot, k], grid[rows, slot, k + 1]
-    fa, fb = f[rows, slot, k], f[rows, slot, k + 1]
-    absf = jnp.where(valid[..., None], jnp.abs(f), jnp.inf).reshape(n, -1)
-    best = jnp.argmin(absf, axis=1)
-    x_best = grid.reshape(n, -1)[rows, best]
+
+    def search(state):
+        slot, found, xa, fa, xb, fb, x_best, f_best = state
+        q = quadrants[order[:, slot]]  # (n, 2)
+        lo, hi = q[:, 0:1], q[:, 1:2]
+        grid = jnp.where(backward[:, slot, None], hi - (hi - lo) * t, lo + (hi - lo) * t)
+        f = evaluate(grid, inp, cfg)  # (n, p)
+        usable = valid[:, slot]
+        change = (f[:, :-1] * f[:, 1:] < 0) & usable[:, None]
+        k = jnp.argmax(change, axis=1)
+        new = jnp.any(change, axis=1) & ~found
+        xa = jnp.where(new, grid[rows, k], xa)
+        fa = jnp.where(new, f[rows, k], fa)
+        xb = jnp.where(new, grid[rows, k + 1], xb)
+        fb = jnp.where(new, f[rows, k + 1], fb)
+        absf = jnp.where(usable[:, None], jnp.abs(f), jnp.inf)
+        j = jnp.argmin(absf, axis=1)
+        better = absf[rows, j] < f_best
+        x_best = jnp.where(better, grid[rows, j], x_best)
+        f_best = jnp.where(better, absf[rows, j], f_best)
+        return slot + 1, found | new, xa, fa, xb, fb, x_best, f_best
+
+    def unfinished(state):
+        slot, found = state[0], state[1]
+        remaining = jnp.any(valid[:, jnp.minimum(slot, 3)] & ~found)
+        return (slot < 4) & remaining
+
+    zeros = jnp.zeros(n)
+    state = (0, jnp.zeros(n, dtype=bool), zeros, zeros, zeros, zeros, zeros, jnp.full(n, jnp.inf))
+    _, found, xa, fa, xb, fb, x_best, _ = jax.lax.while_loop(unfinished, search, state)
     return found, xa, fa, xb, fb, x_best
+
+
+def subdivide(xa, fa, xb, fb, inp: StationInputs, cfg: Config):
+    """Narrow each bracket by sampling it on ``cfg.subdivisions + 1`` points (one vectorized
+    residual call: on CPU a call costs about as much for 16 samples per station as for one)
+    and keeping the first sign change from the xa end. Stations whose bracket shows no inner
+    sign change (round-off, a discontinuous residual) keep their bracket."""
+    m = cfg.subdivisions
+    if m < 2:
+        return xa, fa, xb, fb
+    t = jnp.linspace(0.0, 1.0, m + 1)[1:-1]
+    inner = xa[:, None] + (xb - xa)[:, None] * t  # (n, m - 1)
+    f_inner = evaluate(inner, inp, cfg)
+    x = jnp.concatenate([xa[:, None], inner, xb[:, None]], axis=1)
+    f = jnp.concatenate([fa[:, None], f_inner, fb[:, None]], axis=1)
+    change = f[:, :-1] * f[:, 1:] < 0
+    ok = jnp.any(change, axis=1)
+    k = jnp.argmax(change, axis=1)
+    rows = jnp.arange(x.shape[0])
+    pick = lambda a, j, fallback: jnp.where(ok, a[rows, j], fallback)  # noqa: E731
+    return pick(x, k, xa), pick(f, k, fa), pick(x, k + 1, xb), pick(f, k + 1, fb)
 
 
 def _value_and_slope(phi, inp, cfg):
@@ -145,6 +189,7 @@ def refine(found, xa, fa, xb, fb, inp: StationInputs, cfg: Config):
 def inflow_angle(cfg: Config, inp: StationInputs):
     """Root phi* (n,) [rad] of the residual and the bracket flag (n,) (1.0 found, 0.0 not)."""
     found, xa, fa, xb, fb, x_best = bracket(inp, cfg)
+    xa, fa, xb, fb = subdivide(xa, fa, xb, fb, inp, cfg)
     phi = refine(found, xa, fa, xb, fb, inp, cfg)
     phi = jnp.where(found, phi, x_best)
     return phi, found.astype(phi.dtype)

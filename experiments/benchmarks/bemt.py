@@ -1,0 +1,122 @@
+"""Benchmark: BEMT solve, solve + gradient, and batched throughput.
+
+Case: the study's baseline propeller (pj.rotor_from_design(pj.baseline_design()), 3 blades x
+20 stations, NACA 0012 Re-dependent polar), V = 37.432 m/s, omega = 733.04 rad/s (7000 rpm),
+ISA sea level, no Mach correction.
+
+Rows (times after compilation; best and median of repeats; compile time separate):
+* solve: thrust and efficiency from pj.bemt.solve;
+* solve + gradient: d(efficiency, thrust)/d(chord (20), twist (20), omega) by reverse mode
+  (jax.jacrev, implicit-function derivatives of the inflow angles);
+* batched: 1000 perturbed designs (chord, twist) under jax.vmap, value and value+gradient.
+Reference point (WISDEM's Fortran CCBlade with analytic derivatives): 1.9 ms value, 3.9 ms
+value + derivatives; timed side by side if ``wisdem`` is importable.
+
+Run: /tmp/venv/bin/python experiments/benchmarks/bemt.py [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import proprotor_jax as pj
+
+V_INF, OMEGA = 37.432, 733.04
+
+
+def _timed(fn, *args, repeats=200):
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(*args))
+    compile_s = time.perf_counter() - t0
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        samples.append(time.perf_counter() - t0)
+    return compile_s, float(np.min(samples)), float(np.median(samples))
+
+
+def _with(rotor, chord, twist):
+    return pj.Rotor(rotor.radii, chord, twist, rotor.hub_radius, rotor.tip_radius,
+                    rotor.num_blades, polar=rotor.polar)
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--profile", action="store_true", help="time the solver stages too")
+    parser.add_argument("--repeats", type=int, default=200)
+    args = parser.parse_args()
+    rotor = pj.rotor_from_design(pj.baseline_design())
+
+    def metrics(chord, twist, omega):
+        sol = pj.bemt.solve(_with(rotor, chord, twist), V_INF, omega)
+        return jnp.stack([sol.efficiency, sol.thrust])
+
+    value = jax.jit(metrics)
+    value_grad = jax.jit(lambda c, t, o: (metrics(c, t, o),
+                                          jax.jacrev(metrics, argnums=(0, 1, 2))(c, t, o)))
+    x = (rotor.chord, rotor.twist, jnp.asarray(OMEGA))
+    rows = [("solve (efficiency, thrust)", *_timed(value, *x, repeats=args.repeats), 1),
+            ("solve + gradient wrt chord, twist, omega", *_timed(value_grad, *x,
+                                                                 repeats=args.repeats), 1)]
+
+    rng = np.random.default_rng(0)
+    nb = 1000
+    chords = jnp.asarray(np.asarray(rotor.chord) * (1 + 0.2 * rng.uniform(-1, 1, (nb, 20))))
+    twists = jnp.asarray(np.asarray(rotor.twist) + np.deg2rad(3) * rng.uniform(-1, 1, (nb, 20)))
+    omegas = jnp.full((nb,), OMEGA)
+    batch_value = jax.jit(jax.vmap(metrics))
+    batch_grad = jax.jit(jax.vmap(lambda c, t, o: jax.jacrev(metrics, argnums=(0, 1, 2))(c, t, o)))
+    reps = max(3, args.repeats // 50)
+    rows.append(("batched 1000 designs: value", *_timed(batch_value, chords, twists, omegas,
+                                                        repeats=reps), nb))
+    rows.append(("batched 1000 designs: value + gradient",
+                 *_timed(batch_grad, chords, twists, omegas, repeats=reps), nb))
+
+    if args.profile:
+        from proprotor_jax.bemt import residual as res, root
+        from proprotor_jax.bemt.solver import _as_air
+        inp = res.StationInputs(rotor=rotor, vx=V_INF * jnp.ones(20), vy=OMEGA * rotor.radii,
+                                pitch=jnp.asarray(0.0), air=_as_air(None))
+        cfg = res.Config()
+        phi = jnp.full(20, 0.3)
+        stages = [
+            ("  residual, 20 stations", jax.jit(lambda i: res.evaluate(phi, i, cfg))),
+            ("  residual + dR/dphi", jax.jit(lambda i: root._value_and_slope(phi, i, cfg))),
+            ("  polar lookup, 20 points", jax.jit(lambda i: i.rotor.section_coefficients(
+                phi, jnp.full(20, 2e5)))),
+            ("  bracket (4 x 10 samples)", jax.jit(lambda i: root.bracket(i, cfg))),
+            ("  inflow angle (bracket + Newton)", jax.jit(lambda i: root.inflow_angle(cfg, i))),
+            ("  outputs at phi", jax.jit(lambda i: res.evaluate(phi, i, cfg, outputs=True))),
+        ]
+        for name, fn in stages:
+            rows.append((name, *_timed(fn, inp, repeats=args.repeats), 1))
+
+    print(f"BEMT benchmark: baseline rotor, 20 stations, NACA 0012 Re-dependent polar; "
+          f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPU cores, "
+          f"jax {jax.__version__} ({jax.default_backend()}), float64")
+    print(f"{'case':45s} {'compile [s]':>11s} {'best [ms]':>10s} {'median [ms]':>11s} "
+          f"{'per item [us]':>13s}")
+    for name, comp, best, med, count in rows:
+        per = f"{best / count * 1e6:13.2f}" if count > 1 else f"{'':13s}"
+        print(f"{name:45s} {comp:11.2f} {best * 1e3:10.3f} {med * 1e3:11.3f} {per}")
+    for name, comp, best, med, count in rows:
+        if count > 1:
+            print(f"{name}: {count / best:,.0f} designs/s (best)")
+    try:
+        import wisdem  # noqa: F401
+        print("wisdem is importable: side-by-side timing not implemented in this script")
+    except ImportError:
+        print("wisdem not importable: no side-by-side CCBlade (Fortran) timing; the reference "
+              "figures quoted are 1.9 ms value / 3.9 ms with derivatives.")
+
+
+if __name__ == "__main__":
+    main()
