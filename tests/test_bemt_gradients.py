@@ -1,6 +1,7 @@
 """Reverse-mode BEMT gradients vs central finite differences (step-size study), on the study's
 baseline rotor (20 stations, NACA 0012 Re-dependent polar) at V = 37.432 m/s, omega = 733.04
-rad/s; and the same through vmap over operating points. Budget: ~40 s (two compiles)."""
+rad/s; and the same through vmap over operating points. Budget: ~40 s (two gradient compiles;
+finite differences reuse the eagerly called, already compiled solver core)."""
 
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ GROUPS = {"thrust": slice(0, 1), "torque": slice(1, 2), "efficiency": slice(2, 3
 def test_gradients_vs_finite_differences():
     x0 = [BASE.chord, BASE.twist, BASE.radii, jnp.asarray(OMEGA), jnp.asarray(V_INF)]
     names = ["chord", "twist", "radii", "omega", "v_inf"]
-    value = jax.jit(_outputs)
+    value = _outputs  # eager: reuses the solver core compiled for the default options
     jac = jax.jit(jax.jacrev(_outputs, argnums=(0, 1, 2, 3, 4)))(*x0)
     sol = bemt.solve(BASE, V_INF, OMEGA)
     assert bool(np.all(sol.converged))
@@ -75,7 +76,9 @@ def test_gradients_through_vmap():
 
     batched_jac = jax.jit(jax.vmap(jax.jacrev(thrust_eff, argnums=(0, 1, 2)), in_axes=(None, 0, 0)))
     jc, jv, jo = batched_jac(BASE.chord, speeds, omegas)
-    batched_value = jax.jit(jax.vmap(thrust_eff, in_axes=(None, 0, 0)))
+    def batched_value(chord, vs, oms):  # eager per point: reuses the compiled solver core
+        return np.stack([np.asarray(thrust_eff(chord, v, o)) for v, o in zip(vs, oms)])
+
     d = np.asarray(BASE.chord) * np.random.default_rng(5).uniform(-1, 1, 20)
     study = central_difference_study(lambda c: batched_value(jnp.asarray(c), speeds, omegas),
                                      np.asarray(BASE.chord), d, steps=STEPS)

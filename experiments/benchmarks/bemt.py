@@ -93,7 +93,7 @@ def main():
             ("  polar lookup, 20 points", jax.jit(lambda i: i.rotor.section_coefficients(
                 phi, jnp.full(20, 2e5)))),
             ("  bracket (4 x 10 samples)", jax.jit(lambda i: root.bracket(i, cfg))),
-            ("  inflow angle (bracket + Newton)", jax.jit(lambda i: root.inflow_angle(cfg, i))),
+            ("  station solve (bracket + Newton + outputs)", jax.jit(lambda i: root.solve_stations(cfg, i))),
             ("  outputs at phi", jax.jit(lambda i: res.evaluate(phi, i, cfg, outputs=True))),
         ]
         for name, fn in stages:

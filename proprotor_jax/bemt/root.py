@@ -13,10 +13,10 @@
    first sign change kept), then safeguarded Newton steps (at most ``iterations``, stopping when every station
    has converged to round-off) from the regula-falsi point of the bracket (``rtsafe``: a step leaving the bracket or converging too slowly is replaced by
    bisection; every new residual tightens the bracket). dR/dphi comes from forward-mode AD.
-3. Differentiate: ``phi*`` is wrapped in a ``jax.custom_jvp`` implementing the implicit
-   function theorem, dphi* = -(dR/dphi)^-1 (dR/dx . dx); the iterations are never
-   differentiated. The rule is linear in the tangents, so reverse mode (grad, jacrev) is
-   obtained by JAX's transposition.
+3. Differentiate: the station solve (phi* and the outputs at phi*) is a ``jax.custom_jvp``
+   implementing the implicit function theorem, dphi* = -(dR/dphi)^-1 (dR/dx . dx), and
+   d out = dout/dx . dx + dout/dphi dphi*; the iterations are never differentiated. The rule
+   is linear in the tangents, so reverse mode (grad, jacrev) follows by JAX's transposition.
 
 A station without a sign change (no bracket) gets ``found = 0``; its phi is the sampled
 angle with the smallest |R| (finite, flagged, never a silent zero).
@@ -185,25 +185,37 @@ def refine(found, xa, fa, xb, fb, inp: StationInputs, cfg: Config):
     return jax.lax.while_loop(keep_going, step, state)[1]
 
 
-@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
-def inflow_angle(cfg: Config, inp: StationInputs):
-    """Root phi* (n,) [rad] of the residual and the bracket flag (n,) (1.0 found, 0.0 not)."""
+def _solve_phi(cfg: Config, inp: StationInputs):
     found, xa, fa, xb, fb, x_best = bracket(inp, cfg)
     xa, fa, xb, fb = subdivide(xa, fa, xb, fb, inp, cfg)
     phi = refine(found, xa, fa, xb, fb, inp, cfg)
-    phi = jnp.where(found, phi, x_best)
-    return phi, found.astype(phi.dtype)
+    return jnp.where(found, phi, x_best), found
 
 
-@inflow_angle.defjvp
-def _inflow_angle_jvp(cfg, primals, tangents):
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def solve_stations(cfg: Config, inp: StationInputs):
+    """Root phi* (n,) [rad], bracket flag (n,) (1.0 found, 0.0 not), residual at phi* (n,) and
+    the station outputs (dict of (n,) arrays, see :func:`residual.evaluate`)."""
+    phi, found = _solve_phi(cfg, inp)
+    res, out = evaluate(phi, inp, cfg, outputs=True)
+    return phi, found.astype(phi.dtype), res, out
+
+
+@solve_stations.defjvp
+def _solve_stations_jvp(cfg, primals, tangents):
     (inp,), (dinp,) = primals, tangents
-    phi, found = inflow_angle(cfg, inp)
-    _, dres = jax.jvp(lambda p: evaluate(phi, p, cfg), (inp,), (dinp,))
-    _, slope = _value_and_slope(phi, inp, cfg)
-    ok = (found > 0) & (slope != 0)
+    phi, found = _solve_phi(cfg, inp)
+    # one JVP along phi (dR/dphi and d outputs/dphi; independent of the tangents) and one along
+    # the inputs (linear in dinp, transposed by JAX for reverse mode)
+    (res, out), (slope, dout_dphi) = jax.jvp(
+        lambda x: evaluate(x, inp, cfg, outputs=True), (phi,), (jnp.ones_like(phi),))
+    _, (dres, dout_dinp) = jax.jvp(
+        lambda p: evaluate(phi, p, cfg, outputs=True), (inp,), (dinp,))
+    ok = found & (slope != 0)
     dphi = jnp.where(ok, -dres / jnp.where(ok, slope, 1.0), 0.0)
-    return (phi, found), (dphi, jnp.zeros_like(found))
+    dout = jax.tree_util.tree_map(lambda a, b: a + b * dphi, dout_dinp, dout_dphi)
+    primal_out = (phi, found.astype(phi.dtype), res, out)
+    return primal_out, (dphi, jnp.zeros_like(phi), dres + slope * dphi, dout)
 
 
-__all__ = ["inflow_angle", "bracket", "refine", "search_plan"]
+__all__ = ["solve_stations", "bracket", "subdivide", "refine", "search_plan"]

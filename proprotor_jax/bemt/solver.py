@@ -23,8 +23,8 @@ from .._validate import as_concrete_array
 from ..atmosphere import Atmosphere
 from ..geometry import Rotor
 from . import corrections
-from .residual import Config, StationInputs, evaluate, uninduced_speed
-from .root import inflow_angle
+from .residual import Config, StationInputs, uninduced_speed
+from .root import solve_stations
 
 QUADRATURES = ("trapezoid", "segments")
 RESIDUAL_TOLERANCE = 1e-9  # |R(phi*)| above this marks a station as not converged
@@ -141,8 +141,7 @@ def windturbine_coefficients(thrust, torque, v_hub, omega, density, rotor: Rotor
 @eqx.filter_jit
 def _solve_core(cfg: Config, quadrature: str, inp: StationInputs, omega, v_inf):
     _TRACE_COUNT[0] += 1
-    phi, found = inflow_angle(cfg, inp)
-    res, out = evaluate(phi, inp, cfg, outputs=True)
+    _, found, res, out = solve_stations(cfg, inp)
     converged = (found > 0) & (jnp.abs(res) <= RESIDUAL_TOLERANCE)
     # still air (Vx = Vy = 0): no bracket exists; the exact solution is zero load
     still = uninduced_speed(inp) <= 1e-6 * np.sqrt(2.0)
