@@ -60,7 +60,7 @@ def test_core_is_smooth_and_zero_on_the_line():
     assert np.all(np.isfinite(np.asarray(g)))
 
 
-@pytest.mark.parametrize("which", ["targets", "nodes", "gamma"])
+@pytest.mark.parametrize("which", ["targets", "starts", "ends", "gamma", "core"])
 def test_kernel_gradient_matches_central_differences(which):
     rng = np.random.default_rng(3)
     pts = jnp.asarray(rng.normal(size=(20, 3)))
@@ -72,14 +72,19 @@ def test_kernel_gradient_matches_central_differences(which):
     def f(x):
         if which == "targets":
             v = induced_velocity(x.reshape(20, 3), Segments(a, b, gam, core2), block=8)
-        elif which == "nodes":
+        elif which == "starts":
             v = induced_velocity(pts, Segments(x.reshape(30, 3), b, gam, core2), block=8)
-        else:
+        elif which == "ends":
+            v = induced_velocity(pts, Segments(a, x.reshape(30, 3), gam, core2), block=8)
+        elif which == "gamma":
             v = induced_velocity(pts, Segments(a, b, x, core2), block=8)
+        else:
+            v = induced_velocity(pts, Segments(a, b, gam, x), block=8)
         return jnp.sum(v * jnp.arange(v.size).reshape(v.shape) / v.size)
 
-    x0 = {"targets": pts.reshape(-1), "nodes": a.reshape(-1), "gamma": gam}[which]
-    d = rng.normal(size=x0.shape)
+    x0 = {"targets": pts.reshape(-1), "starts": a.reshape(-1), "ends": b.reshape(-1), "gamma": gam,
+          "core": core2}[which]
+    d = rng.normal(size=x0.shape) * (0.05**2 if which == "core" else 1.0)
     exact = float(jax.grad(f)(x0) @ d)
     study = central_difference_study(jax.jit(f), np.asarray(x0), d, steps=(1e-3, 1e-4, 1e-5, 1e-6))
     assert_gradient_matches(exact, study, rtol=1e-8, label=f"kernel {which}")

@@ -138,3 +138,16 @@ def test_wing_bad_input():
         pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, trailing_edge_offset=0.0)
     with pytest.raises(ValueError, match="initial_wake"):
         pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, initial_wake="helix")
+
+
+def test_vtk_export_of_lattice_and_wake(tmp_path):
+    from proprotor_jax.uvlm import vtk
+
+    w = pj.uvlm.Wing.rectangle(span=4.0, chord=1.0, incidence=0.1, side=1, num_span=4, num_chord=2)
+    sim = pj.uvlm.simulate(wing=w, v_inf=1.0, num_steps=5, dt=0.25, free_wake=False,
+                           corrections=pj.uvlm.Corrections.none(), snapshot_steps=(3, 5))
+    paths = vtk.export_snapshots(sim, str(tmp_path / "wing"))
+    assert [p[-9:] for p in paths] == ["00003.vtk", "00005.vtk"]
+    text = open(paths[1]).read()
+    # 2 x 4 bound rings + 5 shed wake rows x 4 rings
+    assert "POLYGONS 28 140" in text and "SCALARS gamma double 1" in text

@@ -1,0 +1,192 @@
+"""UVLM benchmark: prints side-by-side tables (run: /tmp/venv/bin/python experiments/benchmarks/uvlm.py).
+
+1. Free-wake wing, 20 x 4 panels, 60 steps (AR 8, alpha 5 deg, U dt / c = 1/16): this package
+   vs PteraSoftware 5.1.0 (if importable), both timed after compilation / JIT warm-up, CL at the
+   last step side by side.
+2. The paper-size rotor (3 blades x 20 stations x 4 chordwise, 3 revolutions x 20 steps, free
+   wake, corrections): forward time, forward + exact gradient (13 design variables via one
+   reverse pass of thrust) time, their ratio, peak memory (max RSS of this process), and
+   Biot-Savart pair throughput.
+3. Cost growth with the number of steps and of stations (a table).
+
+Options: ``--quick`` skips the paper-size gradient (the longest part).
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import proprotor_jax as pj
+
+
+def timed(fn, *args, repeats=1):
+    out = fn(*args)
+    jax.block_until_ready(out)
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        out = fn(*args)
+        jax.block_until_ready(out)
+    return out, (time.perf_counter() - t0) / repeats
+
+
+def peak_rss_gb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
+
+
+# ---- 1. wing vs PteraSoftware ---------------------------------------------------------------
+def wing_ours(steps=60):
+    w = pj.uvlm.Wing.rectangle(span=8.0, chord=1.0, incidence=np.deg2rad(5.0), side=1, num_span=20,
+                               num_chord=4)
+    f = jax.jit(lambda: pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=steps, dt=1.0 / 160.0,
+                                         corrections=pj.uvlm.Corrections.none()).wing_lift_coefficient)
+    t0 = time.perf_counter()
+    jax.block_until_ready(f())
+    first = time.perf_counter() - t0
+    cl, t = timed(f, repeats=3)
+    return float(cl[-1]), t, first
+
+
+def wing_ptera(steps=60):
+    try:
+        import logging
+
+        import pterasoftware as ps
+    except Exception as exc:  # noqa: BLE001
+        return None, None, f"PteraSoftware not importable: {exc}"
+    logging.disable(logging.WARNING)
+
+    def build():
+        airfoil = ps.geometry.airfoil.Airfoil(name="naca0012")
+        root = ps.geometry.wing_cross_section.WingCrossSection(
+            airfoil=airfoil, num_spanwise_panels=10, chord=1.0, spanwise_spacing="uniform",
+            control_surface_symmetry_type="symmetric")
+        tip = ps.geometry.wing_cross_section.WingCrossSection(
+            airfoil=airfoil, num_spanwise_panels=None, chord=1.0, Lp_Wcsp_Lpp=(0.0, 4.0, 0.0),
+            control_surface_symmetry_type="symmetric")
+        wing = ps.geometry.wing.Wing(wing_cross_sections=[root, tip], symmetric=True,
+                                     symmetryNormal_G=(0.0, 1.0, 0.0), symmetryPoint_G_Cg=(0.0, 0.0, 0.0),
+                                     num_chordwise_panels=4, chordwise_spacing="uniform")
+        plane = ps.geometry.airplane.Airplane(wings=[wing])
+        op = ps.operating_point.OperatingPoint(vCg__E=10.0, alpha=5.0)
+        wcsm = [ps.movements.wing_cross_section_movement.WingCrossSectionMovement(base_wing_cross_section=c)
+                for c in wing.wing_cross_sections]
+        wm = ps.movements.wing_movement.WingMovement(base_wing=wing, wing_cross_section_movements=wcsm)
+        am = ps.movements.airplane_movement.AirplaneMovement(base_airplane=plane, wing_movements=[wm])
+        om = ps.movements.operating_point_movement.OperatingPointMovement(base_operating_point=op)
+        mv = ps.movements.movement.Movement(airplane_movements=[am], operating_point_movement=om,
+                                            delta_time=1.0 / 160.0, num_steps=steps)
+        return ps.problems.UnsteadyProblem(movement=mv)
+
+    def run():
+        prob = build()
+        solver = ps.unsteady_ring_vortex_lattice_method.UnsteadyRingVortexLatticeMethodSolver(prob)
+        solver.run(prescribed_wake=False, calculate_streamlines=False, show_progress=False)
+        return solver
+
+    try:
+        run()  # numba JIT warm-up
+        t0 = time.perf_counter()
+        solver = run()
+        t = time.perf_counter() - t0
+        cl = solver.unsteady_problem.coefficients if hasattr(solver.unsteady_problem, "coefficients") else None
+        try:
+            ap = solver.unsteady_problem.steady_problems[-1].airplanes[0]
+            cl = float(ap.forceCoefficients_W[2] * -1.0) if hasattr(ap, "forceCoefficients_W") else None
+        except Exception:  # noqa: BLE001
+            cl = None
+        return cl, t, None
+    except Exception as exc:  # noqa: BLE001
+        return None, None, f"PteraSoftware run failed: {type(exc).__name__}: {exc}"
+
+
+# ---- 2./3. rotor ------------------------------------------------------------------------------
+BASE = pj.baseline_design()
+
+
+def rotor_fns(num_stations, revs, spr):
+    def thrust_torque(x):
+        d = pj.Design(omega=x[0], chord_cp=x[1:7], twist_cp=x[7:13], cp_radii=BASE.cp_radii)
+        rotor = pj.rotor_from_design(d, num_stations=num_stations)
+        sim = pj.uvlm.simulate(rotor=rotor, v_inf=37.432, omega=d.omega, num_revolutions=revs,
+                               steps_per_revolution=spr)
+        return sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution
+
+    fwd = jax.jit(thrust_torque)
+    grad = jax.jit(jax.value_and_grad(lambda x: thrust_torque(x)[0]))
+    return fwd, grad
+
+
+def pair_count(num_stations, revs, spr, num_chord=4, initial_revs=1.0, blades=3, chunks=3):
+    """Biot-Savart (target, segment) pairs of one forward run (symmetric rotor path)."""
+    n, m = num_stations, num_chord
+    steps = revs * spr
+    r0 = int(round(initial_revs * spr))
+    cuts = [int(round(steps * (c + 1) / chunks)) for c in range(chunks)]
+    total, start = 0, 0
+    for end in cuts:
+        cap = r0 + end
+        wake_seg = blades * ((cap + 1) * n + cap * (n + 1))
+        bound_seg = blades * ((m + 1) * n + m * (n + 1))
+        t1 = m * n + n
+        t2 = (m + 1) * n + m * (n + 1) + cap * (n + 1)
+        total += (end - start) * (t1 * wake_seg + t2 * (wake_seg + bound_seg))
+        start = end
+    return total
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    print(f"machine: {jax.devices()[0].platform}, float64, JAX {jax.__version__}")
+
+    print("\n1. free-wake wing 20x4 panels, 60 steps (AR 8, alpha 5 deg, U dt/c = 1/16)")
+    cl_o, t_o, first_o = wing_ours()
+    cl_p, t_p, msg = wing_ptera()
+    print(f"{'code':<22}{'run [s]':>10}{'CL(last)':>12}{'first call [s]':>16}")
+    print(f"{'proprotor_jax':<22}{t_o:>10.3f}{cl_o:>12.5f}{first_o:>16.1f}")
+    if t_p is not None:
+        cl_txt = f"{cl_p:>12.5f}" if cl_p is not None else f"{'n/a':>12}"
+        print(f"{'PteraSoftware 5.1.0':<22}{t_p:>10.3f}{cl_txt}")
+        print(f"speed-up: {t_p / t_o:.1f}x")
+    else:
+        print(msg)
+
+    print("\n2. paper-size rotor: 3 blades x 20 stations x 4 chordwise, 3 rev x 20 steps, free wake")
+    x0 = jnp.concatenate([jnp.array([BASE.omega]), BASE.chord_cp * np.linspace(0.9, 1.1, 6), BASE.twist_cp])
+    fwd, grad = rotor_fns(20, 3, 20)
+    t0 = time.perf_counter()
+    jax.block_until_ready(fwd(x0))
+    c_fwd = time.perf_counter() - t0
+    (tt, qq), t_fwd = timed(fwd, x0)
+    pairs = pair_count(20, 3, 20)
+    print(f"forward: {t_fwd:.2f} s (first call incl. compile {c_fwd:.1f} s); T = {float(tt):.3f} N, "
+          f"Q = {float(qq):.4f} N m; {pairs / 1e6:.0f} M pairs -> {pairs / t_fwd / 1e6:.1f} M pairs/s")
+    if not args.quick:
+        t0 = time.perf_counter()
+        jax.block_until_ready(grad(x0))
+        c_grad = time.perf_counter() - t0
+        _, t_grad = timed(grad, x0)
+        print(f"forward + exact gradient (13 variables): {t_grad:.2f} s (first call {c_grad:.1f} s); "
+              f"ratio {t_grad / t_fwd:.2f}")
+    print(f"peak memory (max RSS of this process): {peak_rss_gb():.2f} GB")
+
+    print("\n3. cost growth (forward, after compilation)")
+    print(f"{'stations':>9}{'rev x spr':>11}{'steps':>7}{'time [s]':>10}{'M pairs':>9}{'M pairs/s':>11}")
+    for n, revs, spr in ((8, 1, 20), (8, 2, 20), (8, 3, 20), (8, 4, 20), (12, 3, 20), (20, 3, 20), (30, 3, 20)):
+        f, _ = rotor_fns(n, revs, spr)
+        _, t = timed(f, x0)
+        p = pair_count(n, revs, spr)
+        print(f"{n:>9}{f'{revs} x {spr}':>11}{revs * spr:>7}{t:>10.2f}{p / 1e6:>9.0f}{p / t / 1e6:>11.1f}")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
