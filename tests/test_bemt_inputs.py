@@ -93,8 +93,10 @@ def test_parked_rotor_momentum_balance():
 def test_no_bracket_is_flagged():
     """A lift-free section in hover has no root away from phi = 0 (R = sign(phi) in every
     sampled quadrant): the stations are flagged, the loads stay finite."""
-    alpha = np.linspace(-np.pi, np.pi, 9)
-    polar = pj.Polar(alpha, np.zeros(9), np.full(9, 0.01))
+    base = BASE.polar  # same table shapes as the default polar: reuses the compiled solver
+    shape = base.cl_table.shape
+    polar = pj.Polar(base.alpha, np.zeros(shape), np.full(shape, 0.01),
+                     reynolds=10 ** np.asarray(base.log10_reynolds), name=base.name)
     rotor = pj.Rotor(BASE.radii, BASE.chord, BASE.twist, BASE.hub_radius, BASE.tip_radius, 3,
                      polar=polar)
     sol = bemt.solve(rotor, 0.0, OMEGA)

@@ -66,9 +66,10 @@ _A4S_CD = lambda a, cl: 0.008 - 0.003 * cl + 0.01 * cl**2  # noqa: E731
 AIR_A4S = pj.Atmosphere(density=1.225)
 
 
-@jax.jit
 def _sweep(rotor, speeds, omega):
-    return jax.vmap(lambda v: bemt.solve(rotor, v, omega, AIR_A4S))(speeds)
+    """Solutions at several speeds, stacked (eager calls share one compiled solver core)."""
+    sols = [bemt.solve(rotor, float(v), omega, AIR_A4S) for v in np.asarray(speeds)]
+    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *sols)
 
 
 def test_t2_a4s_propeller(reference_dir):
@@ -100,7 +101,7 @@ def test_t3_cambered(reference_dir):
     omega = 2100 * RPM_TO_OMEGA
     speeds = jnp.asarray([5.0])
     rotor = _a4s_rotor(polar)
-    sol = _sweep(rotor, speeds, omega)  # same shapes as T2: no new compile
+    sol = _sweep(rotor, speeds, omega)  # same shapes and options as T2: no new compile
     T, Q = (float(x[0]) for x in _rectangle(rotor, sol))
     expected = dict(Np=427.3902632382494, Tp=122.38414345762305, a=2.2845512476210943,
                     ap=0.05024950801920044, u=11.422756238105471, v=3.2709314141649575,
@@ -206,7 +207,8 @@ def test_skin_friction_unit():
 
 
 def test_mach_correction_raises_thrust():
-    """Prandtl-Glauert on the study's propeller raises thrust (physics.md: about +8 %)."""
+    """Prandtl-Glauert on the study's propeller raises thrust (physics.md: about +8 %).
+    (The correction is a value in the compiled solver: both calls share one compile.)"""
     rotor = pj.rotor_from_design(pj.baseline_design())
     base = bemt.solve(rotor, 37.432, 733.04)
     pg = bemt.solve(rotor, 37.432, 733.04, mach_correction=True)

@@ -84,7 +84,8 @@ def main():
         from proprotor_jax.bemt import residual as res, root
         from proprotor_jax.bemt.solver import _as_air
         inp = res.StationInputs(rotor=rotor, vx=V_INF * jnp.ones(20), vy=OMEGA * rotor.radii,
-                                pitch=jnp.asarray(0.0), air=_as_air(None))
+                                pitch=jnp.asarray(0.0), air=_as_air(None),
+                                mach_factor=jnp.asarray(0.0))
         cfg = res.Config()
         phi = jnp.full(20, 0.3)
         stages = [

@@ -31,7 +31,9 @@ from typing import NamedTuple
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 
+from ..airfoil import Polar
 from ..atmosphere import Atmosphere
 from ..geometry import Rotor
 from . import corrections
@@ -41,11 +43,11 @@ SINGULAR = 1e-6  # |k - 1|, |k' + 1| at or below this: singular state, residual 
 
 
 class Config(NamedTuple):
-    """Static (hashable) model options; see :func:`proprotor_jax.bemt.solve`."""
+    """Static (hashable) model options; see :func:`proprotor_jax.bemt.solve`. (The Mach
+    correction is a value in :class:`StationInputs`.)"""
 
     turbine: bool = False
     tip: str = corrections.TIP_HUB
-    mach: bool = False
     reynolds: corrections.SkinFriction | None = None
     bracket_points: int = 10
     iterations: int = 100
@@ -60,6 +62,8 @@ class StationInputs(eqx.Module):
         vx toward the rotor along the axis, vy the in-plane speed Omega r cos(precone)).
     pitch: collective pitch added to the twist [rad] (scalar).
     air: :class:`~proprotor_jax.Atmosphere`.
+    mach_factor: 1.0 applies Prandtl-Glauert, 0.0 does not (a value, not static config, so
+        that both settings share one compiled solver).
     """
 
     rotor: Rotor
@@ -67,6 +71,24 @@ class StationInputs(eqx.Module):
     vy: jnp.ndarray
     pitch: jnp.ndarray
     air: Atmosphere
+    mach_factor: jnp.ndarray
+
+
+def section_coefficients(rotor: Rotor, alpha, reynolds):
+    """``rotor.section_coefficients`` with the per-station polar case grouped: stations that
+    share one Polar object are looked up in one call (same values, fewer graph copies)."""
+    if isinstance(rotor.polar, Polar):
+        return rotor.polar(alpha, reynolds)
+    groups = {}
+    for i, p in enumerate(rotor.polar):
+        groups.setdefault(id(p), (p, []))[1].append(i)
+    cl = jnp.zeros(alpha.shape)
+    cd = jnp.zeros(alpha.shape)
+    for p, idx in groups.values():
+        idx = np.asarray(idx)
+        cl_g, cd_g = p(alpha[idx], reynolds[idx])
+        cl, cd = cl.at[idx].set(cl_g), cd.at[idx].set(cd_g)
+    return cl, cd
 
 
 def _safe(ok, x, fill=1.0):
@@ -114,14 +136,14 @@ def evaluate(phi, inp: StationInputs, cfg: Config, outputs: bool = False):
     mach = w0 / air.speed_of_sound
     re_b = jnp.broadcast_to(ex(reynolds), phi.shape)
     if cfg.turbine:
-        cl, cd = rotor.section_coefficients(-alpha, re_b)
+        cl, cd = section_coefficients(rotor, -alpha, re_b)
         cl = -cl
     else:
-        cl, cd = rotor.section_coefficients(alpha, re_b)
+        cl, cd = section_coefficients(rotor, alpha, re_b)
     if cfg.reynolds is not None:
         cl, cd = corrections.skin_friction(cl, cd, re_b, cfg.reynolds)
-    if cfg.mach:
-        cl, cd = corrections.prandtl_glauert(cl, cd, ex(mach))
+    # mach_factor 0 gives sqrt(1 - 0) = 1 exactly: cl unchanged
+    cl, cd = corrections.prandtl_glauert(cl, cd, ex(mach * inp.mach_factor))
 
     cn = cl * cphi - cd * sphi
     ct = cl * sphi + cd * cphi

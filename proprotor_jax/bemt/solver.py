@@ -190,7 +190,6 @@ def _config(turbine, tip_loss, mach_correction, reynolds_correction, bracket_poi
     return Config(
         turbine=bool(turbine),
         tip=corrections.tip_loss_mode(tip_loss),
-        mach=bool(mach_correction),
         reynolds=corrections.check_reynolds_correction(reynolds_correction),
         bracket_points=_check_int(bracket_points, "bracket_points", 2),
         iterations=_check_int(iterations, "iterations", 1),
@@ -210,8 +209,8 @@ def _as_air(air):
     )
 
 
-def _check_mach(cfg, inp):
-    if not cfg.mach:
+def _check_mach(mach_correction, inp):
+    if not mach_correction:
         return
     w0 = as_concrete_array(uninduced_speed(inp), "inflow")
     c0 = as_concrete_array(inp.air.speed_of_sound, "air.speed_of_sound")
@@ -250,8 +249,9 @@ def solve_inflow(rotor: Rotor, vx, vy, air: Atmosphere | None = None, *, omega, 
     air = _as_air(air)
     inp = StationInputs(rotor=rotor, vx=jnp.asarray(vx, dtype=jnp.float64),
                         vy=jnp.asarray(vy, dtype=jnp.float64),
-                        pitch=jnp.asarray(pitch, dtype=jnp.float64), air=air)
-    _check_mach(cfg, inp)
+                        pitch=jnp.asarray(pitch, dtype=jnp.float64), air=air,
+                        mach_factor=jnp.asarray(1.0 if mach_correction else 0.0))
+    _check_mach(mach_correction, inp)
     return _solve_core(cfg, quadrature, inp, jnp.asarray(omega, dtype=jnp.float64),
                        jnp.asarray(v_inf, dtype=jnp.float64))
 
