@@ -44,8 +44,7 @@ class Polar(eqx.Module):
     cl_table: jnp.ndarray  # (n_re, n_alpha)
     cd_table: jnp.ndarray  # (n_re, n_alpha)
     log10_reynolds: jnp.ndarray  # (n_re,)
-    cl_coefficients: jnp.ndarray  # (n_alpha - 1, 4, n_re): Akima cubic per interval and row
-    cd_coefficients: jnp.ndarray
+    coefficients: jnp.ndarray  # (n_alpha - 1, 4, n_re, 2): Akima cubics of (cl, cd) per interval and row
     cl_max: jnp.ndarray  # (n_re,) maximum cl for |alpha| <= 30 deg, per row
     name: str = eqx.field(static=True)
 
@@ -83,8 +82,8 @@ class Polar(eqx.Module):
             self.cl_table = jnp.asarray(cl_np)
             self.cd_table = jnp.asarray(cd_np)
             self.log10_reynolds = jnp.asarray(np.log10(re_np))
-            self.cl_coefficients = _akima_rows(self.alpha, self.cl_table)
-            self.cd_coefficients = _akima_rows(self.alpha, self.cd_table)
+            self.coefficients = jnp.stack([_akima_rows(self.alpha, self.cl_table),
+                                           _akima_rows(self.alpha, self.cd_table)], axis=-1)
             window = np.abs(alpha_np) <= np.deg2rad(30.0)
             if not np.any(window):
                 window = np.ones_like(alpha_np, dtype=bool)
@@ -102,21 +101,18 @@ class Polar(eqx.Module):
         broadcast shape.
         """
         alpha = jnp.asarray(alpha, dtype=jnp.float64)
-        cl_rows = evaluate_piecewise_cubic(self.alpha, self.cl_coefficients, alpha)
-        cd_rows = evaluate_piecewise_cubic(self.alpha, self.cd_coefficients, alpha)
+        # cl and cd share one interval search and one gather: (..., n_re, 2)
+        rows = evaluate_piecewise_cubic(self.alpha, self.coefficients, alpha, method="compare_all")
         if self.num_reynolds == 1:
-            return cl_rows[..., 0], cd_rows[..., 0]
+            return rows[..., 0, 0], rows[..., 0, 1]
         if reynolds is None:
             raise ValueError("reynolds is required for a Reynolds-dependent polar")
         log_re = jnp.log10(jnp.maximum(jnp.asarray(reynolds, dtype=jnp.float64), 1.0))
         shape = jnp.broadcast_shapes(alpha.shape, log_re.shape)
         log_re = jnp.broadcast_to(log_re, shape)
-        cl_rows = jnp.broadcast_to(cl_rows, shape + cl_rows.shape[-1:])
-        cd_rows = jnp.broadcast_to(cd_rows, shape + cd_rows.shape[-1:])
-        return (
-            _pchip_across_rows(self.log10_reynolds, cl_rows, log_re),
-            _pchip_across_rows(self.log10_reynolds, cd_rows, log_re),
-        )
+        rows = jnp.broadcast_to(rows, shape + rows.shape[-2:])
+        both = _pchip_across_rows(self.log10_reynolds, jnp.moveaxis(rows, -1, 0), log_re[None])
+        return both[0], both[1]
 
     def max_lift(self, reynolds=None):
         """Maximum cl in |alpha| <= 30 deg at ``reynolds`` (same Re rule as the lookup)."""

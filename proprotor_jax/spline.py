@@ -130,14 +130,16 @@ def hermite_coefficients(x, y, dydx):
     return jnp.stack([c0, c1, c2, c3], axis=1)
 
 
-def evaluate_piecewise_cubic(x, coefficients, xq):
+def evaluate_piecewise_cubic(x, coefficients, xq, method: str = "scan"):
     """Evaluate coefficients from :func:`hermite_coefficients` at ``xq`` (any shape).
 
     Queries outside [x[0], x[-1]] use the first or last polynomial (SciPy's extrapolation).
+    ``method`` is jnp.searchsorted's: "compare_all" (no loop; fastest to compile and run for
+    tables of a few hundred knots such as polars) or "scan" (log n, for long knot vectors).
     """
     x = jnp.asarray(x)
     xq = jnp.asarray(xq, dtype=x.dtype)
-    idx = jnp.clip(jnp.searchsorted(x, xq, side="right") - 1, 0, x.shape[0] - 2)
+    idx = jnp.clip(jnp.searchsorted(x, xq, side="right", method=method) - 1, 0, x.shape[0] - 2)
     s = xq - x[idx]
     c = coefficients[idx]  # xq.shape + (4,) + trailing value axes
     c = jnp.moveaxis(c, xq.ndim, 0)  # (4,) + xq.shape + trailing

@@ -29,7 +29,7 @@ def test_polar_from_ccblade_file_matches_scipy_akima(reference_dir):
 
 
 def test_polar_reynolds_interpolation_hits_rows_and_clamps(reference_dir):
-    polar = pj.naca0012()
+    polar = jax.jit(pj.naca0012().__call__)  # eager op-by-op dispatch is slow; one compile
     raw = read_csv(reference_dir / "bemt/airfoils/naca0012_neuralfoil_360.csv")
     for re in (5e4, 2e5, 1e6):
         rows = {k: v[raw["Re"] == re] for k, v in raw.items()}
@@ -49,7 +49,7 @@ def test_polar_reynolds_interpolation_hits_rows_and_clamps(reference_dir):
 def test_polar_gradient_in_alpha_and_reynolds():
     polar = pj.naca0012()
     x0 = np.array([np.deg2rad(3.3), np.log(2.7e5)])
-    f = lambda x: jnp.stack(polar(x[0], jnp.exp(x[1])))
+    f = jax.jit(lambda x: jnp.stack(polar(x[0], jnp.exp(x[1]))))
     for d in (np.array([1.0, 0.0]), np.array([0.0, 1.0])):
         exact = jax.jacfwd(f)(jnp.asarray(x0)) @ d
         exact_rev = jnp.stack([jax.grad(lambda x: f(x)[i])(jnp.asarray(x0)) @ d for i in range(2)])
