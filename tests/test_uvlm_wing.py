@@ -151,3 +151,37 @@ def test_vtk_export_of_lattice_and_wake(tmp_path):
     text = open(paths[1]).read()
     # 2 x 4 bound rings + 5 shed wake rows x 4 rings
     assert "POLYGONS 28 140" in text and "SCALARS gamma double 1" in text
+
+
+def _theodorsen_run(ar, k, cycles=4, per_cycle=40, num_span=16):
+    c, u, h0 = 1.0, 1.0, 0.01
+    w_rad = 2.0 * k * u / c
+    dt = 2.0 * np.pi / w_rad / per_cycle
+    wing = pj.uvlm.Wing.rectangle(span=float(ar), chord=c, incidence=0.0, side=1, num_span=num_span,
+                                  num_chord=4, spacing="cosine")
+    sim = eqx.filter_jit(lambda wg: pj.uvlm.simulate(
+        wing=wg, v_inf=u, num_steps=cycles * per_cycle, dt=dt, plunge=(h0, w_rad), free_wake=False,
+        corrections=pj.uvlm.Corrections.none(), wake_chunks=2))(wing)
+    t = np.asarray(sim.time)[-per_cycle:]
+    cl = np.asarray(sim.wing_lift_coefficient)[-per_cycle:]
+    # least-squares fit cl = Re(A e^{i w t}) on the last cycle
+    m = np.stack([np.cos(w_rad * t), -np.sin(w_rad * t), np.ones_like(t)], 1)
+    coef = np.linalg.lstsq(m, cl, rcond=None)[0]
+    return coef[0] + 1j * coef[1], h0 / (0.5 * c)
+
+
+@pytest.mark.slow
+def test_plunging_wing_vs_theodorsen(reference_dir):
+    tab = read_csv(reference_dir / "uvlm" / "theodorsen_table.csv")
+    for k in (0.2, 0.5):
+        i = int(np.argmin(np.abs(tab["k"] - k)))
+        clhat = tab["plunge_CL_per_h0b_re"][i] + 1j * tab["plunge_CL_per_h0b_im"][i]
+        amp, h_over_b = _theodorsen_run(20, k)
+        # z = h0 sin(w t) (up) is Theodorsen's h (down) = Re(i h0 e^{i w t})
+        ref = clhat * 1j * h_over_b
+        ratio = abs(amp) / abs(ref)
+        dphase = np.degrees(np.angle(amp / ref))
+        print(f"k = {k}: |CL| {abs(amp):.5f} vs Theodorsen {abs(ref):.5f} (ratio {ratio:.3f}), "
+              f"phase difference {dphase:+.2f} deg")
+        assert abs(ratio - 1) < 0.05
+        assert abs(np.radians(dphase)) < 0.05 * abs(np.angle(ref))

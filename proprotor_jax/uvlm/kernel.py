@@ -13,8 +13,9 @@ that segment; the tiny floors below only keep 0/0 out of the arithmetic and the 
 Cost: all (target, segment) pairs. Broadcasting every pair at once is memory-bound on CPU
 (docs/physics.md §4), so targets are processed in blocks with ``lax.map``. Reverse mode is a
 hand-written, equally blocked VJP (``jax.custom_vjp``) whose only residuals are the inputs (a
-checkpoint of the kernel): memory stays O(block x segments) and the gradient costs about
-2-3 forward passes instead of the ~10 of XLA's automatic transpose on CPU.
+checkpoint of the kernel): memory stays O(block x segments). On the 2-core CPU the reverse
+pass of the kernel costs 10-20 forward passes (as does XLA's automatic transpose with
+jax.checkpoint, measured): see experiments/benchmarks/uvlm.py.
 """
 
 from __future__ import annotations
@@ -87,12 +88,9 @@ def _pairwise(px, py, pz, seg):
     return jnp.stack([jnp.sum(coef * cx, 1), jnp.sum(coef * cy, 1), jnp.sum(coef * cz, 1)], -1)
 
 
-def _pairwise_vjp(px, py, pz, seg, wx, wy, wz):
-    """Reverse mode of :func:`_pairwise` for one target block, written out by hand in the same
-    component-wise form (XLA's automatic transpose of the pair arrays is ~4x slower than the
-    forward pass on CPU). Cotangent (wx, wy, wz) (T, 1) of the block's velocities; returns
-    the cotangents of (px, py, pz) (T, 3) and of the 8 segment rows (each (1, M), summed over
-    the block's targets)."""
+def _pair_cotangents(px, py, pz, seg, wx, wy, wz):
+    """Per-pair cotangent terms of :func:`_pairwise` (11 arrays of shape (T, M)): target
+    x, y, z; segment start x, y, z; end x, y, z; gamma; core2."""
     ax, ay, az, bx, by, bz, gamma, core2 = seg
     r1x, r1y, r1z = px - ax, py - ay, pz - az
     r2x, r2y, r2z = px - bx, py - by, pz - bz
@@ -109,10 +107,8 @@ def _pairwise_vjp(px, py, pz, seg, wx, wy, wz):
     inv_den = 1.0 / (FOUR_PI * (cx * cx + cy * cy + cz * cz + core2 * r0sq + _DENOM_FLOOR))
     coef = gamma * proj * inv_den
     big_w = wx * cx + wy * cy + wz * cz                      # dL/dcoef
-    g_gamma = jnp.sum(big_w * proj * inv_den, axis=0, keepdims=True)
     p_bar = big_w * gamma * inv_den                         # dL/dproj
     d_bar = -big_w * coef * inv_den * FOUR_PI               # dL/dD, D = |c|^2 + k r0^2
-    g_core2 = jnp.sum(d_bar * r0sq, axis=0, keepdims=True)
     # dL/dc = coef w + 2 dL/dD c
     ccx, ccy, ccz = coef * wx + 2.0 * d_bar * cx, coef * wy + 2.0 * d_bar * cy, coef * wz + 2.0 * d_bar * cz
     # dL/dr0 from proj and from D
@@ -129,14 +125,28 @@ def _pairwise_vjp(px, py, pz, seg, wx, wy, wz):
     r2bx = -e2 * r0x + f2 * r2x + (ccy * r1z - ccz * r1y)
     r2by = -e2 * r0y + f2 * r2y + (ccz * r1x - ccx * r1z)
     r2bz = -e2 * r0z + f2 * r2z + (ccx * r1y - ccy * r1x)
-    g_p = jnp.stack([jnp.sum(r1bx + r2bx, 1), jnp.sum(r1by + r2by, 1), jnp.sum(r1bz + r2bz, 1)], -1)
+    return (r1bx + r2bx, r1by + r2by, r1bz + r2bz,
+            -r1bx - r0bx, -r1by - r0by, -r1bz - r0bz,
+            -r2bx + r0bx, -r2by + r0by, -r2bz + r0bz,
+            big_w * proj * inv_den, d_bar * r0sq)
 
-    def col(x):
-        return jnp.sum(x, axis=0, keepdims=True)
 
-    g_seg = (col(-r1bx - r0bx), col(-r1by - r0by), col(-r1bz - r0bz),
-             col(-r2bx + r0bx), col(-r2by + r0by), col(-r2bz + r0bz), g_gamma, g_core2)
-    return g_p, g_seg
+def _pairwise_vjp(px, py, pz, seg, wx, wy, wz):
+    """Reverse mode of :func:`_pairwise` for one target block, written out by hand in the same
+    component-wise form. Cotangent (wx, wy, wz) (T, 1) of the block's velocities; returns the
+    cotangents of the targets (T, 3) and of the 8 segment rows (each (1, M), summed over the
+    block's targets).
+
+    The 11 per-pair terms are materialized once behind an optimization barrier before the
+    row and column sums (otherwise XLA re-fuses the whole expression into every reduction).
+    Measured on the 2-core CPU this is still ~10-20x the forward pass (XLA's CPU code for the
+    long cotangent expression vectorizes far worse than the forward's); a fused native kernel
+    would be the next step.
+    """
+    t = jax.lax.optimization_barrier(jnp.stack(_pair_cotangents(px, py, pz, seg, wx, wy, wz)))
+    g_p = jnp.sum(t[:3], axis=2).T
+    cols = jnp.sum(t[3:], axis=1, keepdims=True)
+    return g_p, tuple(cols[k] for k in range(8))
 
 
 def _block_forward(blocks, seg):
