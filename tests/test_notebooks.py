@@ -6,11 +6,11 @@ still runs. The notebooks are executed by one fixture, two kernels at a time on 
 machine (each kernel is one process; JAX compilation, which dominates, is single-threaded),
 and each test checks one notebook's outcome. The figures go to test-artifacts/notebooks/.
 
-Budget: the four notebooks cost about 5.5 min of CPU in all (measured 339 s on the shared
-2-core machine; compilations dominate: BEMT, compact F1A, three free-wake UVLM set-ups, two
-design problems and their report functions), so at best about 3 min of wall time on an idle
-2-core machine: the execution test is marked slow (``pytest -m slow tests/test_notebooks.py``).
-The structural checks (all four present, committed without outputs) run by default.
+Budget: measured on the shared 2-core machine (load average 3.5-4.4 from other jobs): total
+wall 182 s, kernel CPU 228 s (01: 80 s, 02: 67 s, 03: 75 s, 04: 102 s of wall, two at a time);
+compilations dominate (BEMT, compact F1A, three free-wake UVLM set-ups, two design problems and
+their report functions). With two kernels on an idle 2-core machine that is about 2 min of wall
+time. If the suite needs the time back, mark ``test_notebook_runs`` slow.
 """
 
 from __future__ import annotations
@@ -89,7 +89,6 @@ def _stdout(nb):
                    if o.get("output_type") == "stream")
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_notebook_runs(executed, name):
     res = executed[name]
