@@ -1,8 +1,10 @@
 """Execute the design-study notebooks (notebooks/*.ipynb) in FAST mode with nbclient.
 
 FAST mode (environment PROPROTOR_FAST=1, read in each notebook's first code cell) shrinks
-meshes, time steps, sweep sizes and iteration counts; every code path of the full notebook
-still runs. The notebooks are executed by one fixture, two kernels at a time on a 2-core
+meshes, time steps, sweep sizes and iteration counts; the code paths of the full notebooks
+run (except that notebook 01 evaluates the directivity arc with a loop over the compiled
+single-observer function instead of one batched call, and notebook 02 skips its full-mode
+comparison with result.json). The notebooks are executed by one fixture, two kernels at a time on a 2-core
 machine (each kernel is one process; JAX compilation, which dominates, is single-threaded),
 and each test checks one notebook's outcome. The figures go to test-artifacts/notebooks/.
 
