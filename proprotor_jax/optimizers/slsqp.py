@@ -9,6 +9,7 @@ from scipy.optimize import minimize
 
 from .common import Progress, kkt_at, make_record
 from .result import OptimizationResult
+from .ties import separate_ties
 
 
 def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
@@ -85,17 +86,14 @@ def _violation(prob, g):
 def _separate_ties(prob, x, tol=1e-9, gap=0.01):
     """x with tied neighbouring control points (in the scaled vector) pulled apart, or None.
 
-    A tie at a bound is separated by moving the interior member of the pair inward.
+    Each PCHIP curve is handled by :func:`~proprotor_jax.optimizers.ties.separate_ties` in the
+    scaled box [0, 1].
     """
-    groups = prob.control_point_groups()
     x = x.copy()
     changed = False
-    for idx in groups:
-        for a, b in zip(idx[:-1], idx[1:]):
-            if abs(x[a] - x[b]) <= tol:
-                # move the point nearer the blade middle, inward from any bound
-                move = a if a != idx[0] else b
-                step = gap if x[move] < 0.5 else -gap
-                x[move] = np.clip(x[move] + step, 0.0, 1.0)
-                changed = True
+    for idx in prob.control_point_groups():
+        moved = separate_ties(x[idx], (0.0, 1.0), tol=tol, gap=gap)
+        if moved is not None:
+            x[idx] = moved
+            changed = True
     return x if changed else None
