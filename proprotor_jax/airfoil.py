@@ -25,7 +25,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .spline import akima_slopes, evaluate_piecewise_cubic, hermite_coefficients, pchip_slopes
+from .spline import (
+    _pchip_edge,
+    akima_slopes,
+    bucket_interval,
+    bucket_table,
+    hermite_coefficients,
+    pchip_interior_slope,
+    pchip_slopes,
+)
 
 
 class Polar(eqx.Module):
@@ -44,9 +52,12 @@ class Polar(eqx.Module):
     cl_table: jnp.ndarray  # (n_re, n_alpha)
     cd_table: jnp.ndarray  # (n_re, n_alpha)
     log10_reynolds: jnp.ndarray  # (n_re,)
-    coefficients: jnp.ndarray  # (n_alpha - 1, 4, n_re, 2): Akima cubics of (cl, cd) per interval and row
+    coefficients: jnp.ndarray  # (n_alpha - 1, n_re, 4, 2): Akima cubics of (cl, cd) per interval and row
     cl_max: jnp.ndarray  # (n_re,) maximum cl for |alpha| <= 30 deg, per row
+    bucket_start: jnp.ndarray | None  # (M,) int32 uniform-bucket table of the alpha knots, or None
     name: str = eqx.field(static=True)
+    bucket_origin: float = eqx.field(static=True, default=0.0)
+    bucket_scale: float = eqx.field(static=True, default=0.0)
 
     def __init__(self, alpha, cl, cd, reynolds=None, name: str = "polar"):
         alpha_np = _as_float_array(alpha, "alpha")
@@ -82,12 +93,21 @@ class Polar(eqx.Module):
             self.cl_table = jnp.asarray(cl_np)
             self.cd_table = jnp.asarray(cd_np)
             self.log10_reynolds = jnp.asarray(np.log10(re_np))
-            self.coefficients = jnp.stack([_akima_rows(self.alpha, self.cl_table),
-                                           _akima_rows(self.alpha, self.cd_table)], axis=-1)
+            # (n_alpha - 1, 4, n_re, 2) -> (n_alpha - 1, n_re, 4, 2): the 8 numbers of one
+            # interval and row are contiguous, so a lookup gathers whole rows
+            self.coefficients = jnp.moveaxis(
+                jnp.stack([_akima_rows(self.alpha, self.cl_table),
+                           _akima_rows(self.alpha, self.cd_table)], axis=-1), 1, 2)
             window = np.abs(alpha_np) <= np.deg2rad(30.0)
             if not np.any(window):
                 window = np.ones_like(alpha_np, dtype=bool)
             self.cl_max = jnp.asarray(np.max(cl_np[:, window], axis=1))
+            table = bucket_table(alpha_np)
+            if table is None:  # very uneven knots: binary search instead
+                self.bucket_start, self.bucket_origin, self.bucket_scale = None, 0.0, 0.0
+            else:
+                self.bucket_origin, self.bucket_scale = table[0], table[1]
+                self.bucket_start = jnp.asarray(table[2])
         self.name = name
 
     @property
@@ -98,21 +118,49 @@ class Polar(eqx.Module):
         """Lift and drag coefficients at ``alpha`` [rad] and ``reynolds`` (broadcast).
 
         ``reynolds`` may be omitted for a single-row polar. Returns (cl, cd), each of the
-        broadcast shape.
+        broadcast shape. Pass ``reynolds`` with its own (smaller) shape where it is constant
+        along an axis (e.g. (n, 1) per station against (n, m) angles): the Reynolds interval
+        is then found once per station.
         """
         alpha = jnp.asarray(alpha, dtype=jnp.float64)
-        # cl and cd share one interval search and one gather: (..., n_re, 2)
-        rows = evaluate_piecewise_cubic(self.alpha, self.coefficients, alpha, method="compare_all")
-        if self.num_reynolds == 1:
-            return rows[..., 0, 0], rows[..., 0, 1]
+        k = self._alpha_interval(alpha)
+        s = (alpha - self.alpha[k])[..., None, None]
+        n_re = self.num_reynolds
+        if n_re == 1:
+            c = self.coefficients[k, 0]  # (..., 4, 2)
+            both = c[..., 0, :] + s[..., 0] * (c[..., 1, :] + s[..., 0] * (c[..., 2, :] + s[..., 0] * c[..., 3, :]))
+            return both[..., 0], both[..., 1]
         if reynolds is None:
             raise ValueError("reynolds is required for a Reynolds-dependent polar")
-        log_re = jnp.log10(jnp.maximum(jnp.asarray(reynolds, dtype=jnp.float64), 1.0))
-        shape = jnp.broadcast_shapes(alpha.shape, log_re.shape)
-        log_re = jnp.broadcast_to(log_re, shape)
-        rows = jnp.broadcast_to(rows, shape + rows.shape[-2:])
-        both = _pchip_across_rows(self.log10_reynolds, jnp.moveaxis(rows, -1, 0), log_re[None])
-        return both[0], both[1]
+        knots = self.log10_reynolds
+        q = jnp.clip(jnp.log10(jnp.maximum(jnp.asarray(reynolds, dtype=jnp.float64), 1.0)),
+                     knots[0], knots[-1])
+        shape = jnp.broadcast_shapes(alpha.shape, q.shape)
+        if n_re < 4:  # too few rows for the 4-row window: evaluate every row
+            c = self.coefficients[k]  # (..., n_re, 4, 2)
+            rows = c[..., 0, :] + s * (c[..., 1, :] + s * (c[..., 2, :] + s * c[..., 3, :]))
+            rows = jnp.broadcast_to(rows, shape + rows.shape[-2:])
+            both = _pchip_across_rows(knots, jnp.moveaxis(rows, -1, 0),
+                                      jnp.broadcast_to(q, shape)[None])
+            return both[0], both[1]
+        # PCHIP in log10 Re on the interval [j, j+1] needs the slopes at j and j+1, which
+        # depend on rows j-1..j+2 only (clipped at the table ends, where the one-sided end
+        # slope uses rows 0..2 or n-3..n-1): gather a 4-row window of Akima cubics, not all rows
+        j = jnp.clip(jnp.searchsorted(knots, q, side="right") - 1, 0, n_re - 2)
+        w = jnp.clip(j - 1, 0, n_re - 4)
+        window = jnp.broadcast_to(w, shape)[..., None] + jnp.arange(4)  # (..., 4)
+        c = self.coefficients[jnp.broadcast_to(k, shape)[..., None], window]  # (..., 4, 4, 2)
+        vals = c[..., 0, :] + s * (c[..., 1, :] + s * (c[..., 2, :] + s * c[..., 3, :]))
+        both = _pchip_window(knots, w, j, q, vals)
+        return both[..., 0], both[..., 1]
+
+    def _alpha_interval(self, alpha):
+        """Index of the alpha interval of each query (end intervals extrapolate)."""
+        if self.bucket_start is None:
+            k = jnp.searchsorted(self.alpha, alpha, side="right", method="scan") - 1
+            return jnp.clip(k, 0, self.alpha.shape[0] - 2)
+        return bucket_interval(self.alpha, self.bucket_origin, self.bucket_scale,
+                               self.bucket_start, alpha)
 
     def max_lift(self, reynolds=None):
         """Maximum cl in |alpha| <= 30 deg at ``reynolds`` (same Re rule as the lookup)."""
@@ -226,6 +274,48 @@ def _akima_rows(alpha, table):
     """Akima cubic coefficients (n_alpha - 1, 4, n_re) for every row of ``table`` (n_re, n_alpha)."""
     values = table.T  # (n_alpha, n_re)
     return hermite_coefficients(alpha, values, akima_slopes(alpha, values))
+
+
+def _pchip_window(knots, w, j, q, vals):
+    """PCHIP across Reynolds rows from a 4-row window (same values as :func:`_pchip_across_rows`).
+
+    Args:
+        knots: (n_re,) log10 Re of the rows, n_re >= 4.
+        w, j: window start and interval index (j - w in 0..2), shape S broadcasting against
+            ``vals.shape[:-2]``.
+        q: query log10 Re (clamped to the knots), shape S.
+        vals: (..., 4, 2) the (cl, cd) values of rows w..w+3 at the query angle.
+    Returns:
+        (..., 2) interpolated (cl, cd).
+
+    The window's inner knots get the interior Fritsch-Carlson slope; its end knots get the
+    one-sided end slope, which is the table's slope exactly when they are the table's ends,
+    and the only case in which the interval uses them (j = 0 or j = n_re - 2).
+    """
+    xw = knots[w[..., None] + jnp.arange(4)]  # S + (4,)
+    h = jnp.diff(xw, axis=-1)[..., None]  # S + (3, 1)
+    m = jnp.diff(vals, axis=-2) / h  # (..., 3, 2)
+    h0, h1, h2 = h[..., 0, :], h[..., 1, :], h[..., 2, :]
+    m0, m1, m2 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
+    far_first = (jax.lax.stop_gradient(vals[..., 2, :]) - vals[..., 1, :]) / h1
+    far_last = (vals[..., 2, :] - jax.lax.stop_gradient(vals[..., 1, :])) / h1
+    slopes = jnp.stack([_pchip_edge(h0, h1, m0, m1, far_first),
+                        pchip_interior_slope(h0, h1, m0, m1),
+                        pchip_interior_slope(h1, h2, m1, m2),
+                        _pchip_edge(h2, h1, m2, m1, far_last)], axis=-2)  # (..., 4, 2)
+    local = (j - w)[..., None] == jnp.arange(4)  # one-hot of the interval's left knot
+    right = (j - w + 1)[..., None] == jnp.arange(4)
+    pick = lambda a, oh: jnp.sum(jnp.where(oh[..., None], a, 0.0), axis=-2)  # noqa: E731
+    y0, y1, d0, d1 = pick(vals, local), pick(vals, right), pick(slopes, local), pick(slopes, right)
+    x0 = jnp.sum(jnp.where(local, xw, 0.0), axis=-1)
+    x1 = jnp.sum(jnp.where(right, xw, 0.0), axis=-1)
+    hh = (x1 - x0)[..., None]
+    t = ((q - x0)[..., None]) / hh
+    h00 = (1 + 2 * t) * (1 - t) ** 2
+    h10 = t * (1 - t) ** 2
+    h01 = t**2 * (3 - 2 * t)
+    h11 = t**2 * (t - 1)
+    return h00 * y0 + h10 * hh * d0 + h01 * y1 + h11 * hh * d1
 
 
 def _pchip_across_rows(knots, rows, query):

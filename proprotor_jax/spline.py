@@ -16,6 +16,7 @@ unused branches cannot put NaN into gradients.
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 from jax import lax
 
 
@@ -28,6 +29,17 @@ def _safe_div(num, den, fallback=0.0):
 def _expand(a, ndim):
     """Append trailing singleton axes so ``a`` (n,) broadcasts against (n, ...)."""
     return a.reshape(a.shape + (1,) * (ndim - 1))
+
+
+def pchip_interior_slope(h0, h1, m0, m1):
+    """Fritsch-Carlson slope at an interior knot from the neighbouring interval widths h0, h1
+    and secant slopes m0, m1 (broadcast): the weighted harmonic mean of the secants where they
+    agree in sign, zero elsewhere (SciPy's PCHIP rule)."""
+    w1 = 2.0 * h1 + h0
+    w2 = h1 + 2.0 * h0
+    same_sign = (jnp.sign(m0) == jnp.sign(m1)) & (m0 != 0) & (m1 != 0)
+    inv = (w1 / jnp.where(same_sign, m0, 1.0) + w2 / jnp.where(same_sign, m1, 1.0)) / (w1 + w2)
+    return jnp.where(same_sign, 1.0 / jnp.where(same_sign, inv, 1.0), 0.0)
 
 
 def pchip_slopes(x, y):
@@ -46,14 +58,7 @@ def pchip_slopes(x, y):
     m = jnp.diff(y, axis=0) / h
     if n == 2:
         return jnp.concatenate([m, m], axis=0)
-    m0, m1 = m[:-1], m[1:]
-    h0, h1 = h[:-1], h[1:]
-    w1 = 2.0 * h1 + h0
-    w2 = h1 + 2.0 * h0
-    same_sign = (jnp.sign(m0) == jnp.sign(m1)) & (m0 != 0) & (m1 != 0)
-    # weighted harmonic mean of the neighbouring secant slopes, only where they agree in sign
-    inv = (w1 / jnp.where(same_sign, m0, 1.0) + w2 / jnp.where(same_sign, m1, 1.0)) / (w1 + w2)
-    interior = jnp.where(same_sign, 1.0 / jnp.where(same_sign, inv, 1.0), 0.0)
+    interior = pchip_interior_slope(h[:-1], h[1:], m[:-1], m[1:])
     # the far secant of each end stencil, with the far value's derivative removed at an exact
     # tie of the near secant (see _pchip_edge)
     far_first = (lax.stop_gradient(y[2]) - y[1]) / h[1]
@@ -147,6 +152,40 @@ def evaluate_piecewise_cubic(x, coefficients, xq, method: str = "scan"):
     return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
 
 
+def bucket_table(x, max_cells: int = 100_000):
+    """Uniform-bucket table for an O(1) interval search on fixed knots (NumPy, at set-up).
+
+    The knot range is cut into M equal cells of width min(diff(x)) / 2, so no cell holds more
+    than one knot; ``start[c]`` is the interval containing the left edge of cell c. Returns
+    (origin, cells_per_unit, start (M,) int32), or None when M would exceed ``max_cells``
+    (very uneven knots: use a binary search instead).
+    """
+    x = np.asarray(x, dtype=float)
+    span = float(x[-1] - x[0])
+    cells = int(np.ceil(2.0 * span / float(np.min(np.diff(x)))))
+    if cells > max_cells:
+        return None
+    scale = cells / span
+    edges = x[0] + np.arange(cells) / scale
+    start = np.clip(np.searchsorted(x, edges, side="right") - 1, 0, x.shape[0] - 2)
+    return float(x[0]), float(scale), start.astype(np.int32)
+
+
+def bucket_interval(x, origin: float, scale: float, start, xq):
+    """Index k of the interval [x_k, x_k+1] containing ``xq`` (clipped to 0..n-2), equal to
+    ``searchsorted(x, xq, side="right") - 1`` clipped, from a :func:`bucket_table`.
+
+    The cell of ``xq`` gives a first guess within one knot of the answer (one knot per cell,
+    plus one for rounding at a cell edge); three comparisons correct it.
+    """
+    n = x.shape[0]
+    cells = start.shape[0]
+    cell = jnp.clip(jnp.floor((xq - origin) * scale), 0, cells - 1).astype(jnp.int32)
+    k = start[cell]
+    k = k - (xq < x[k]) + (xq >= x[k + 1]) + (xq >= x[jnp.minimum(k + 2, n - 1)])
+    return jnp.clip(k, 0, n - 2)
+
+
 def pchip(x, y, xq):
     """PCHIP interpolation of (x, y) at ``xq`` (as ``scipy.interpolate.PchipInterpolator``)."""
     x = jnp.asarray(x)
@@ -165,6 +204,9 @@ __all__ = [
     "pchip",
     "akima",
     "pchip_slopes",
+    "pchip_interior_slope",
+    "bucket_table",
+    "bucket_interval",
     "akima_slopes",
     "hermite_coefficients",
     "evaluate_piecewise_cubic",

@@ -130,3 +130,30 @@ def test_design_bad_input():
         pj.Design(d.omega, -d.chord_cp, d.twist_cp)
     with pytest.raises(ValueError, match="twist_cp"):
         pj.Design(d.omega, d.chord_cp, d.twist_cp[:4])
+
+
+def test_polar_lookup_matches_scipy_between_rows_and_outside_the_table():
+    """Akima in alpha per row (SciPy Akima1DInterpolator, extrapolating) then PCHIP across the
+    rows in log10 Re (SciPy PchipInterpolator, Re clamped to the table): random angles over and
+    beyond +-180 deg, tabulated angles hit exactly, Re between, on and outside the rows."""
+    polar = pj.naca0012()
+    rng = np.random.default_rng(1)
+    alpha = rng.uniform(-3.5, 3.5, 1500)
+    knots_a = np.asarray(polar.alpha)
+    alpha[:200] = knots_a[rng.integers(0, knots_a.size, 200)]
+    log_re = np.asarray(polar.log10_reynolds)
+    re = 10 ** rng.uniform(log_re[0] - 0.4, log_re[-1] + 0.3, alpha.size)
+    re[:60] = 10 ** log_re[rng.integers(0, log_re.size, 60)]
+    cl, cd = jax.jit(polar.__call__)(alpha, re)
+    q = np.clip(np.log10(re), log_re[0], log_re[-1])
+    for got, table in ((cl, polar.cl_table), (cd, polar.cd_table)):
+        table = np.asarray(table)
+        rows = np.stack([si.Akima1DInterpolator(knots_a, row)(alpha, extrapolate=True) for row in table])
+        want = np.array([si.PchipInterpolator(log_re, rows[:, i])(q[i]) for i in range(alpha.size)])
+        np.testing.assert_allclose(np.asarray(got), want, rtol=0, atol=1e-12)
+    # a per-station Reynolds number (n, 1) against (n, m) angles gives the broadcast result
+    a2 = jnp.asarray(rng.uniform(-0.5, 1.5, (6, 5)))
+    re2 = jnp.asarray(10 ** rng.uniform(4.5, 6.2, (6, 1)))
+    narrow, wide = polar(a2, re2), polar(a2, jnp.broadcast_to(re2, (6, 5)))
+    np.testing.assert_array_equal(np.asarray(narrow[0]), np.asarray(wide[0]))
+    np.testing.assert_array_equal(np.asarray(narrow[1]), np.asarray(wide[1]))

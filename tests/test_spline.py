@@ -7,6 +7,7 @@ import pytest
 import scipy.interpolate as si
 
 from conftest import assert_gradient_matches, central_difference_study
+from proprotor_jax import spline
 from proprotor_jax.spline import akima, pchip
 
 RNG = np.random.default_rng(1234)
@@ -81,3 +82,19 @@ def test_pchip_gradient_at_constant_data_matches_central_differences():
         e[k] = 1.0
         study = central_difference_study(lambda v: np.asarray(pchip(x, v, xq)), y, e, steps=(1e-4, 1e-6))
         assert_gradient_matches(jac[:, k], study, 1e-8, label=f"tie dy[{k}]")
+
+
+def test_bucket_interval_equals_searchsorted_on_uneven_knots():
+    """The O(1) bucket search gives searchsorted(side="right") - 1, clipped to the intervals,
+    for random queries inside and outside the knots and for queries exactly on knots."""
+    rng = np.random.default_rng(3)
+    knots = np.cumsum(rng.choice([0.5, 1.0, 2.0, 0.013], 120)) - 40.0
+    origin, scale, start = spline.bucket_table(knots)
+    xq = np.concatenate([rng.uniform(knots[0] - 5, knots[-1] + 5, 5000), knots,
+                         np.nextafter(knots, -np.inf), np.nextafter(knots, np.inf)])
+    got = jax.jit(lambda q: spline.bucket_interval(jnp.asarray(knots), origin, scale,
+                                                   jnp.asarray(start), q))(xq)
+    want = np.clip(np.searchsorted(knots, xq, side="right") - 1, 0, knots.size - 2)
+    np.testing.assert_array_equal(np.asarray(got), want)
+    # knots too uneven for a bounded table: the caller falls back to a binary search
+    assert spline.bucket_table(np.array([0.0, 1e-9, 1.0])) is None

@@ -134,7 +134,8 @@ def evaluate(phi, inp: StationInputs, cfg: Config, outputs: bool = False):
     w0 = uninduced_speed(inp)
     reynolds = air.density * w0 * rotor.chord / air.viscosity
     mach = w0 / air.speed_of_sound
-    re_b = jnp.broadcast_to(ex(reynolds), phi.shape)
+    # (n, 1) against (n, m) angles: the polar finds the Reynolds interval once per station
+    re_b = ex(reynolds)
     if cfg.turbine:
         cl, cd = section_coefficients(rotor, -alpha, re_b)
         cl = -cl
