@@ -49,11 +49,17 @@ def _execute(path: pathlib.Path, out_dir: pathlib.Path):
 
 
 @pytest.fixture(scope="module")
-def executed(artifacts_dir):
+def executed(artifacts_dir, tmp_path_factory):
     out_dir = artifacts_dir / "notebooks"
     out_dir.mkdir(exist_ok=True)
-    env_before = {k: os.environ.get(k) for k in ("PROPROTOR_FAST", "PROPROTOR_NB_OUT", "MPLBACKEND")}
-    os.environ.update(PROPROTOR_FAST="1", PROPROTOR_NB_OUT=str(out_dir), MPLBACKEND="Agg")
+    # one persistent JAX compilation cache, empty at the start of the run, shared by the
+    # kernels: a function two notebooks compile alike (the FAST-mode UVLM of 01 and 04, the
+    # BEMT of 01 and 03) is compiled once, as a user's cache would do across notebooks
+    cache = tmp_path_factory.mktemp("jax_cache")
+    keys = ("PROPROTOR_FAST", "PROPROTOR_NB_OUT", "MPLBACKEND", "JAX_COMPILATION_CACHE_DIR")
+    env_before = {k: os.environ.get(k) for k in keys}
+    os.environ.update(PROPROTOR_FAST="1", PROPROTOR_NB_OUT=str(out_dir), MPLBACKEND="Agg",
+                      JAX_COMPILATION_CACHE_DIR=str(cache))
     workers = max(1, min(2, os.cpu_count() or 1))
     usage0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()

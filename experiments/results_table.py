@@ -1,0 +1,91 @@
+"""The results table of every committed case (experiments/results/<case>/result.json).
+
+Prints a Markdown table, per case: rpm, efficiency, thrust and OASPL before -> after, the active
+constraints, the KKT measures (stationarity of the scaled problem, feasibility), iterations,
+function / gradient evaluations, optimizer wall time, and what the reference study reported
+(problem.md gives no tables, only qualitative results). Cases without a committed result are
+listed as "not run".
+
+    python experiments/results_table.py            # print the table
+    python experiments/results_table.py --write    # also replace the table in README.md
+
+The README keeps the table between the markers ``<!-- results-table:start -->`` and
+``<!-- results-table:end -->``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+
+EXPERIMENTS = pathlib.Path(__file__).resolve().parent
+README = EXPERIMENTS.parent / "README.md"
+START, END = "<!-- results-table:start -->", "<!-- results-table:end -->"
+CASES = ("case1", "case1_noise", "case2", "case3", "case4", "case5", "case6")
+# what the study reported (../shared/docs/problem.md, "What the reference study reported")
+STUDY = {
+    "case1": "rpm lowered, twist up ~uniformly, chord at its lower bound at hub and tip; ~350 SNOPT iterations",
+    "case1_noise": "(not in the study: case 1 with the -4 dB OASPL limit)",
+    "case2": "rpm ~5000, twist up, non-smooth chord/twist with a dip; not optimal after 1000 iterations",
+    "case3": "same UVLM-preferred design as case 2 (rpm ~4100)",
+    "case4": "concavity constraints active, wiggles removed",
+    "case5": "rpm fell less than expected (blamed on FD gradients)",
+    "case6": "like case 4, rpm ~4200, chord up mid-blade",
+}
+
+
+def _arrow(result, key, fmt):
+    a, b = result["initial"].get(key), result["final"].get(key)
+    if a is None or b is None:
+        return "-"
+    return f"{fmt.format(a)} -> {fmt.format(b)}"
+
+
+def row(case: str) -> str:
+    path = EXPERIMENTS / "results" / case / "result.json"
+    if not path.is_file():
+        return f"| {case} | not run | | | | | | | | | | {STUDY[case]} |"
+    r = json.loads(path.read_text())
+    kkt = r["kkt"]
+    bounds = kkt.get("active_bounds", {})
+    active = list(r.get("active_constraints", []))
+    active += [f"x{i} lower" for i in bounds.get("lower", [])]
+    active += [f"x{i} upper" for i in bounds.get("upper", [])]
+    status = "converged" if r["success"] else "NOT converged"
+    return (f"| {case} ({r['model']}, {r['method']}) | {status} | {_arrow(r, 'rpm', '{:.0f}')} | "
+            f"{_arrow(r, 'efficiency', '{:.4f}')} | {_arrow(r, 'thrust', '{:.2f}')} | "
+            f"{_arrow(r, 'oaspl', '{:.2f}')} | {', '.join(active) or '-'} | "
+            f"{kkt['stationarity']:.1e} / {kkt['feasibility']:.1e} | {r['iterations']} | "
+            f"{r['function_evaluations']} / {r['gradient_evaluations']} | "
+            f"{r['wall_time_s']:.0f} s | {STUDY[case]} |")
+
+
+def table() -> str:
+    head = ("| case | status | rpm | efficiency | thrust [N] | OASPL [dB] | active constraints and bounds "
+            "| stationarity / feasibility | iterations | evaluations (f / grad) | wall time | study reported |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|")
+    note = ("\nx0 is the rpm, x1-x6 the chord and x7-x12 the twist control points (hub to tip); "
+            "stationarity is the KKT measure of the bound-scaled problem (tolerance 1e-6), "
+            "feasibility the largest constraint violation. Machine: the 2-core CPU development machine.")
+    return head + "\n" + "\n".join(row(c) for c in CASES) + "\n" + note
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--write", action="store_true", help="replace the table in README.md")
+    args = parser.parse_args(argv)
+    text = table()
+    print(text)
+    if args.write:
+        readme = README.read_text()
+        if START not in readme or END not in readme:
+            raise SystemExit(f"README.md lacks the markers {START} ... {END}")
+        before, rest = readme.split(START, 1)
+        _, after = rest.split(END, 1)
+        README.write_text(before + START + "\n" + text + "\n" + END + after)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
