@@ -7,7 +7,8 @@ ISA sea level, no Mach correction.
 Rows (times after compilation; best and median of repeats; compile time separate):
 * solve: thrust and efficiency from pj.bemt.solve;
 * solve + gradient: d(efficiency, thrust)/d(chord (20), twist (20), omega) by reverse mode
-  (jax.jacrev, implicit-function derivatives of the inflow angles);
+  (jax.jacrev, implicit-function derivatives of the inflow angles); also with a
+  single-Reynolds-number polar (the Re = 2e5 row), to show the cost of the Re-dependent lookup;
 * batched: 1000 perturbed designs (chord, twist) under jax.vmap, value and value+gradient.
 Reference point (WISDEM's Fortran CCBlade with analytic derivatives): 1.9 ms value, 3.9 ms
 value + derivatives; timed side by side if ``wisdem`` is importable.
@@ -66,6 +67,23 @@ def main():
     rows = [("solve (efficiency, thrust)", *_timed(value, *x, repeats=args.repeats), 1),
             ("solve + gradient wrt chord, twist, omega", *_timed(value_grad, *x,
                                                                  repeats=args.repeats), 1)]
+
+    # the same rotor with a single-Reynolds-number polar (the NACA 0012 row at Re = 2e5): the
+    # Re-dependent lookup's share of the cost
+    polar = rotor.polar
+    row = int(np.argmin(np.abs(np.asarray(polar.log10_reynolds) - np.log10(2e5))))
+    single = pj.Polar(polar.alpha, polar.cl_table[row], polar.cd_table[row], name="naca0012_re2e5")
+    rotor_single = pj.Rotor(rotor.radii, rotor.chord, rotor.twist, rotor.hub_radius,
+                            rotor.tip_radius, rotor.num_blades, polar=single)
+
+    def metrics_single(chord, twist, omega):
+        sol = pj.bemt.solve(_with(rotor_single, chord, twist), V_INF, omega)
+        return jnp.stack([sol.efficiency, sol.thrust])
+
+    single_grad = jax.jit(lambda c, t, o: (metrics_single(c, t, o),
+                                           jax.jacrev(metrics_single, argnums=(0, 1, 2))(c, t, o)))
+    rows.append(("solve + gradient, single-Re polar (2e5)", *_timed(single_grad, *x,
+                                                                   repeats=args.repeats), 1))
 
     rng = np.random.default_rng(0)
     nb = 1000
