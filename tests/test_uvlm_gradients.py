@@ -1,8 +1,10 @@
 """Exact reverse-mode gradients of UVLM thrust and torque vs central finite differences.
 
 Coarse configuration (6 stations, 1 revolution of 8 steps, free wake, all corrections): one
-forward and one reverse compilation, about 60 s on 2 cores. The paper-size check is slow.
-Chord control points are perturbed away from ties (PCHIP is one-sided at equal values).
+forward and one reverse compilation each, thrust/torque about 20 s and the last-revolution
+OASPL through the unsteady F1A path (proprotor_jax.acoustics.unsteady_rotor_oaspl, as
+problem.analyze uses it for the UVLM model) about 30 s on 2 cores. The paper-size checks are
+slow. Chord control points are perturbed away from ties (PCHIP is one-sided at equal values).
 """
 
 import jax
@@ -12,6 +14,7 @@ import pytest
 from conftest import assert_gradient_matches, central_difference_study
 
 import proprotor_jax as pj
+from proprotor_jax.settings import STUDY_MICROPHONE
 
 BASE = pj.baseline_design()
 CHORD = np.asarray(BASE.chord_cp) * np.array([0.8, 0.95, 1.05, 1.1, 1.0, 0.85])
@@ -49,3 +52,39 @@ def test_gradients_coarse_free_wake():
 @pytest.mark.slow
 def test_gradients_paper_size():
     _check(_make(20, 3, 20), 1e-5, (1e-5, 1e-6))
+
+
+def _make_oaspl(num_stations, revs, spr, **kw):
+    from proprotor_jax.acoustics import unsteady_rotor_oaspl
+
+    air = pj.Atmosphere()
+
+    def f(x):
+        d = pj.Design(omega=x[0], chord_cp=x[1:7], twist_cp=x[7:13], cp_radii=BASE.cp_radii)
+        rotor = pj.rotor_from_design(d, num_stations=num_stations)
+        sim = pj.uvlm.simulate(rotor=rotor, v_inf=37.432, omega=d.omega, air=air, num_revolutions=revs,
+                               steps_per_revolution=spr, **kw)
+        np_t, tp_t = sim.last_revolution_loads()
+        return unsteady_rotor_oaspl(rotor, np_t, tp_t, d.omega, 37.432, jnp.asarray(STUDY_MICROPHONE),
+                                    air=air, observer_moves_with_rotor=True)
+    return f
+
+
+def _check_oaspl(f, rtol, steps):
+    x0 = np.concatenate([[float(BASE.omega)], CHORD, np.asarray(BASE.twist_cp)])
+    fj = jax.jit(f)
+    grad = np.asarray(jax.jit(jax.grad(f))(jnp.asarray(x0)))
+    scale = np.abs(x0)
+    for name, k in (("rpm", 0), ("chord_cp[2]", 3), ("twist_cp[4]", 11)):
+        d = np.eye(13)[k] * scale
+        study = central_difference_study(fj, x0, d, steps=steps)
+        assert_gradient_matches(grad @ d, study, rtol=rtol, label=f"last-revolution OASPL along {name}")
+
+
+def test_oaspl_gradient_coarse_free_wake():
+    _check_oaspl(_make_oaspl(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5), 1e-5, (1e-4, 1e-5, 1e-6))
+
+
+@pytest.mark.slow
+def test_oaspl_gradient_paper_size():
+    _check_oaspl(_make_oaspl(20, 3, 20), 1e-5, (1e-5, 1e-6))

@@ -36,6 +36,29 @@ def test_symmetry_equals_full_blade_set():
     np.testing.assert_allclose(np.asarray(full.thrust), (np.asarray(full.Np) * dr).sum(axis=(1, 2)), rtol=1e-12)
 
 
+@pytest.mark.skipif(not pj.uvlm.native.available(), reason="native kernel unavailable")
+def test_native_kernel_run_equals_jax_kernel_run(monkeypatch):
+    """The native kernel (one wake capacity, empty slots skipped at run time) and the JAX
+    kernel (three chunked capacities, every slot summed) give the same free-wake runs: a rotor
+    with its initial helix and an impulsively started wing (no initial wake), rotor + wing."""
+    r = _rotor(6)
+    rt = float(r.tip_radius)
+    wing = pj.uvlm.Wing.rectangle(span=2 * rt, chord=0.919 * rt, incidence=np.deg2rad(5.0),
+                                  tip_leading_edge=(rt / 4, 0.0, 0.0), side=-1, num_span=6, num_chord=2)
+    kw = dict(num_revolutions=2, steps_per_revolution=6, initial_wake_revolutions=0.5)
+    runs = {}
+    for backend in ("native", "jax"):
+        if backend == "jax":
+            monkeypatch.setattr(pj.uvlm.native, "available", lambda: False)
+        runs[backend] = (_run(r, **kw), _run(r, wing, **kw),
+                         eqx.filter_jit(pj.uvlm.simulate)(wing=wing, v_inf=10.0, num_steps=9, dt=0.004))
+    for a, b in zip(runs["native"], runs["jax"]):
+        for name in ("thrust", "torque", "Np", "wing_lift_coefficient", "wing_strip_force"):
+            x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+            atol = 1e-12 * max(1.0, np.abs(y).max(initial=0.0))
+            np.testing.assert_allclose(x, y, rtol=1e-10, atol=atol, err_msg=name)
+
+
 def test_coarse_rotor_periodic_and_close_to_bemt():
     r = _rotor(8)
     sim = _run(r, num_revolutions=2, steps_per_revolution=12, wake_chunks=1)

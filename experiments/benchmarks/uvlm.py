@@ -4,18 +4,28 @@
    vs PteraSoftware 5.1.0 (if importable), both timed after compilation / JIT warm-up, CL at the
    last step side by side.
 2. The paper-size rotor (3 blades x 20 stations x 4 chordwise, 3 revolutions x 20 steps, free
-   wake, corrections): forward time, forward + exact gradient (13 design variables via one
-   reverse pass of thrust) time, their ratio, peak memory (max RSS of this process), and
-   Biot-Savart pair throughput.
-3. Cost growth with the number of steps and of stations (a table).
+   wake, corrections), run in a child process (its own peak memory): forward time,
+   forward + exact gradient (13 design variables via one reverse pass of thrust) time, their
+   ratio, peak memory (max RSS of the child, compilation included), and Biot-Savart pair
+   throughput. "pairs" are the (target, segment) pairs the kernel evaluates: with the native
+   kernel the live wake rows only (empty preallocated slots are skipped at run time), with
+   the JAX kernel every slot of its 3 chunked capacities.
+3. Cost growth with the number of steps and of stations (a table, forward).
 
-Options: ``--quick`` skips the paper-size gradient (the longest part).
+The machine's load average is printed at the start and the end: on the shared 2-core machine
+other jobs change these timings by up to 2-3x.
+
+Options: ``--quick`` skips the paper-size gradient (the longest part); ``--jax`` adds the
+paper-size rows for the pure-JAX kernel (PROPROTOR_JAX_NATIVE=0; its gradient takes minutes).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import resource
+import subprocess
 import sys
 import time
 
@@ -124,7 +134,9 @@ def rotor_fns(num_stations, revs, spr):
 
 
 def pair_count(num_stations, revs, spr, num_chord=4, initial_revs=1.0, blades=3, chunks=3):
-    """Biot-Savart (target, segment) pairs of one forward run (symmetric rotor path)."""
+    """Biot-Savart (target, segment) pairs of one forward run of the JAX kernel (symmetric
+    rotor path, every slot of each chunk's preallocated wake; wake grids ordered by row with
+    n + 1 placeholder segments per grid)."""
     n, m = num_stations, num_chord
     steps = revs * spr
     r0 = int(round(initial_revs * spr))
@@ -132,7 +144,7 @@ def pair_count(num_stations, revs, spr, num_chord=4, initial_revs=1.0, blades=3,
     total, start = 0, 0
     for end in cuts:
         cap = r0 + end
-        wake_seg = blades * ((cap + 1) * n + cap * (n + 1))
+        wake_seg = blades * (cap + 1) * (2 * n + 1)
         bound_seg = blades * ((m + 1) * n + m * (n + 1))
         t1 = m * n + n
         t2 = (m + 1) * n + m * (n + 1) + cap * (n + 1)
@@ -141,11 +153,79 @@ def pair_count(num_stations, revs, spr, num_chord=4, initial_revs=1.0, blades=3,
     return total
 
 
+def live_pair_count(num_stations, revs, spr, num_chord=4, initial_revs=1.0, blades=3):
+    """Pairs the native kernel evaluates in one forward run: at step k the wake holds
+    r = r0 + k rings; live segments are rows 0..r, live nodes rows 0..r."""
+    n, m = num_stations, num_chord
+    steps = revs * spr
+    r0 = int(round(initial_revs * spr))
+    cap = r0 + steps
+    bound_seg = blades * ((m + 1) * n + m * (n + 1))
+    total = 0
+    for k in range(steps):
+        r = r0 + k
+        wake_seg = blades * (r + 1) * (2 * n + 1)
+        t1 = m * n + n
+        t2 = (m + 1) * n + m * (n + 1) + min(r + 1, cap) * (n + 1)
+        total += t1 * wake_seg + t2 * (wake_seg + bound_seg)
+    return total
+
+
+def wing_live_pairs(steps=60, n=20, m=4):
+    bound_t = (m + 1) * n + m * (n + 1)
+    total = 0
+    for r in range(steps):
+        wake = (r + 1) * (2 * n + 1)
+        total += (m * n + n) * wake + (bound_t + (r + 1) * (n + 1)) * (bound_t + wake)
+    return total
+
+
+def paper_child(quick):
+    """Child process: paper-size forward (+ gradient) timings as JSON on stdout."""
+    backend = pj.uvlm.kernel.resolve_backend(None)
+    x0 = jnp.concatenate([jnp.array([BASE.omega]), BASE.chord_cp * np.linspace(0.9, 1.1, 6), BASE.twist_cp])
+    fwd, grad = rotor_fns(20, 3, 20)
+    t0 = time.perf_counter()
+    jax.block_until_ready(fwd(x0))
+    out = dict(backend=backend, compile_fwd=time.perf_counter() - t0)
+    (tt, qq), out["fwd"] = timed(fwd, x0, repeats=2)
+    out["thrust"], out["torque"] = float(tt), float(qq)
+    if not quick:
+        t0 = time.perf_counter()
+        jax.block_until_ready(grad(x0))
+        out["compile_grad"] = time.perf_counter() - t0
+        _, out["grad"] = timed(grad, x0)
+    out["peak_rss_gb"] = peak_rss_gb()
+    print("RESULT " + json.dumps(out))
+
+
+def run_paper_child(quick, native=True):
+    env = dict(os.environ)
+    if not native:
+        env["PROPROTOR_JAX_NATIVE"] = "0"
+    cmd = [sys.executable, os.path.abspath(__file__), "--paper-child"] + (["--quick"] if quick else [])
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    for line in res.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    raise RuntimeError(f"paper-size child failed:\n{res.stdout[-2000:]}\n{res.stderr[-4000:]}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--jax", action="store_true")
+    ap.add_argument("--paper-child", action="store_true")
     args = ap.parse_args()
-    print(f"machine: {jax.devices()[0].platform}, float64, JAX {jax.__version__}")
+    if args.paper_child:
+        paper_child(args.quick)
+        return
+    native = pj.uvlm.native
+    print(f"machine: {jax.devices()[0].platform}, {os.cpu_count()} CPUs, float64, JAX {jax.__version__}; "
+          f"load average {os.getloadavg()[0]:.2f}")
+    print(f"Biot-Savart kernel: {pj.uvlm.kernel.resolve_backend(None)}"
+          + ("" if native.available() else f" (native unavailable: {native.unavailable_reason()})")
+          + (f", {native.num_threads()} threads" if native.available() else ""))
 
     print("\n1. free-wake wing 20x4 panels, 60 steps (AR 8, alpha 5 deg, U dt/c = 1/16)")
     cl_o, t_o, first_o = wing_ours()
@@ -158,33 +238,33 @@ def main():
         print(f"speed-up: {t_p / t_o:.1f}x")
     else:
         print(msg)
+    wp = wing_live_pairs()
+    print(f"proprotor_jax: {wp / 1e6:.0f} M live pairs -> {wp / t_o / 1e6:.0f} M pairs/s")
 
     print("\n2. paper-size rotor: 3 blades x 20 stations x 4 chordwise, 3 rev x 20 steps, free wake")
-    x0 = jnp.concatenate([jnp.array([BASE.omega]), BASE.chord_cp * np.linspace(0.9, 1.1, 6), BASE.twist_cp])
-    fwd, grad = rotor_fns(20, 3, 20)
-    t0 = time.perf_counter()
-    jax.block_until_ready(fwd(x0))
-    c_fwd = time.perf_counter() - t0
-    (tt, qq), t_fwd = timed(fwd, x0)
-    pairs = pair_count(20, 3, 20)
-    print(f"forward: {t_fwd:.2f} s (first call incl. compile {c_fwd:.1f} s); T = {float(tt):.3f} N, "
-          f"Q = {float(qq):.4f} N m; {pairs / 1e6:.0f} M pairs -> {pairs / t_fwd / 1e6:.1f} M pairs/s")
-    if not args.quick:
-        t0 = time.perf_counter()
-        jax.block_until_ready(grad(x0))
-        c_grad = time.perf_counter() - t0
-        _, t_grad = timed(grad, x0)
-        print(f"forward + exact gradient (13 variables): {t_grad:.2f} s (first call {c_grad:.1f} s); "
-              f"ratio {t_grad / t_fwd:.2f}")
-    print(f"peak memory (max RSS of this process): {peak_rss_gb():.2f} GB")
+    rows = [run_paper_child(args.quick, native=True)]
+    if args.jax:
+        rows.append(run_paper_child(args.quick, native=False))
+    print(f"{'kernel':<8}{'fwd [s]':>9}{'fwd+grad [s]':>14}{'ratio':>7}{'compile f/g [s]':>17}"
+          f"{'peak RSS [GB]':>15}{'M pairs':>9}{'M pairs/s':>11}{'T [N]':>10}{'Q [N m]':>10}")
+    for r in rows:
+        pairs = live_pair_count(20, 3, 20) if r["backend"] == "native" else pair_count(20, 3, 20)
+        g = r.get("grad")
+        gtxt = f"{g:>14.2f}{g / r['fwd']:>7.2f}" if g is not None else f"{'-':>14}{'-':>7}"
+        comp = f"{r['compile_fwd']:.0f}/{r['compile_grad']:.0f}" if g is not None else f"{r['compile_fwd']:.0f}/-"
+        print(f"{r['backend']:<8}{r['fwd']:>9.2f}{gtxt}{comp:>17}{r['peak_rss_gb']:>15.2f}{pairs / 1e6:>9.0f}"
+              f"{pairs / r['fwd'] / 1e6:>11.0f}{r['thrust']:>10.3f}{r['torque']:>10.4f}")
 
     print("\n3. cost growth (forward, after compilation)")
     print(f"{'stations':>9}{'rev x spr':>11}{'steps':>7}{'time [s]':>10}{'M pairs':>9}{'M pairs/s':>11}")
+    x0 = jnp.concatenate([jnp.array([BASE.omega]), BASE.chord_cp * np.linspace(0.9, 1.1, 6), BASE.twist_cp])
+    count = live_pair_count if pj.uvlm.kernel.resolve_backend(None) == "native" else pair_count
     for n, revs, spr in ((8, 1, 20), (8, 2, 20), (8, 3, 20), (8, 4, 20), (12, 3, 20), (20, 3, 20), (30, 3, 20)):
         f, _ = rotor_fns(n, revs, spr)
         _, t = timed(f, x0)
-        p = pair_count(n, revs, spr)
-        print(f"{n:>9}{f'{revs} x {spr}':>11}{revs * spr:>7}{t:>10.2f}{p / 1e6:>9.0f}{p / t / 1e6:>11.1f}")
+        p = count(n, revs, spr)
+        print(f"{n:>9}{f'{revs} x {spr}':>11}{revs * spr:>7}{t:>10.2f}{p / 1e6:>9.0f}{p / t / 1e6:>11.0f}")
+    print(f"\nload average at the end: {os.getloadavg()[0]:.2f}")
     sys.stdout.flush()
 
 

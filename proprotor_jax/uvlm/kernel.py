@@ -10,12 +10,17 @@ r1 = p - a, r2 = p - b, r0 = b - a (Katz & Plotkin eq. 2.72 with a smooth core).
 A point on the segment line (its own midpoint, a node of the segment) gets exactly zero from
 that segment; the tiny floors below only keep 0/0 out of the arithmetic and the gradients.
 
-Cost: all (target, segment) pairs. Broadcasting every pair at once is memory-bound on CPU
-(docs/physics.md §4), so targets are processed in blocks with ``lax.map``. Reverse mode is a
-hand-written, equally blocked VJP (``jax.custom_vjp``) whose only residuals are the inputs (a
-checkpoint of the kernel): memory stays O(block x segments). On the 2-core CPU the reverse
-pass of the kernel costs 10-20 forward passes (as does XLA's automatic transpose with
-jax.checkpoint, measured): see experiments/benchmarks/uvlm.py.
+Cost: all (target, segment) pairs. Two implementations of the same formula:
+
+- native (default on CPU when it builds, :mod:`.native`): an XLA FFI kernel in C++ whose
+  reverse pass is one fused sweep (about 1.5 forward sweeps); inputs-only residuals;
+- pure JAX (fallback, other platforms, ``backend="jax"``): broadcasting every pair at once is
+  memory-bound on CPU (docs/physics.md §4), so targets are processed in blocks with
+  ``lax.map``; reverse mode is a hand-written, equally blocked VJP (``jax.custom_vjp``) whose
+  only residuals are the inputs. XLA's CPU code for it costs 8-15 forward passes (measured).
+
+Both are checkpoints of the kernel: memory stays O(targets + segments) per call, no
+(targets x segments) array is kept for the reverse pass. See experiments/benchmarks/uvlm.py.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from . import native as _native
 
 FOUR_PI = 4.0 * np.pi
 # Floors [m^2] and [m^4]: far below any geometric length of interest (1e-12 m, 1e-24 m^4),
@@ -139,9 +146,9 @@ def _pairwise_vjp(px, py, pz, seg, wx, wy, wz):
 
     The 11 per-pair terms are materialized once behind an optimization barrier before the
     row and column sums (otherwise XLA re-fuses the whole expression into every reduction).
-    Measured on the 2-core CPU this is still ~10-20x the forward pass (XLA's CPU code for the
-    long cotangent expression vectorizes far worse than the forward's); a fused native kernel
-    would be the next step.
+    Measured on the 2-core CPU this is still ~10-15x the forward pass (XLA's CPU code for the
+    long cotangent expression vectorizes far worse than the forward's); the native kernel
+    (:mod:`.native`, ``_biot_savart.cc``) does the same sums in one fused sweep.
     """
     t = jax.lax.optimization_barrier(jnp.stack(_pair_cotangents(px, py, pz, seg, wx, wy, wz)))
     g_p = jnp.sum(t[:3], axis=2).T
@@ -182,17 +189,81 @@ def _blocked_bwd(res, ct):
 _blocked.defvjp(_blocked_fwd, _blocked_bwd)
 
 
-def induced_velocity(points, segments: Segments, block: int = DEFAULT_BLOCK):
+def _segment_rows(segments: Segments):
+    """(8, M) rows ax ay az bx by bz gamma core2 (the native kernel's layout)."""
+    return jnp.concatenate([segments.a.T, segments.b.T, segments.gamma[None], segments.core2[None]])
+
+
+def _native_call(target, points, rows, tranges, sranges, *cts):
+    n = points.shape[0]
+    if target == _native.FORWARD_TARGET:
+        shapes = jax.ShapeDtypeStruct((n, 3), points.dtype)
+    else:
+        shapes = (jax.ShapeDtypeStruct((n, 3), points.dtype), jax.ShapeDtypeStruct(rows.shape, rows.dtype))
+    return jax.ffi.ffi_call(target, shapes, vmap_method="sequential")(
+        points, rows, tranges, sranges, *cts, threads=np.int64(_native.num_threads()))
+
+
+@jax.custom_vjp
+def _native_kernel(points, rows, tranges, sranges):
+    return _native_call(_native.FORWARD_TARGET, points, rows, tranges, sranges)
+
+
+def _native_fwd(points, rows, tranges, sranges):
+    return _native_call(_native.FORWARD_TARGET, points, rows, tranges, sranges), (points, rows, tranges, sranges)
+
+
+def _native_bwd(res, ct):
+    points, rows, tranges, sranges = res
+    g_points, g_rows = _native_call(_native.BACKWARD_TARGET, points, rows, tranges, sranges, ct)
+    return g_points, g_rows, None, None
+
+
+_native_kernel.defvjp(_native_fwd, _native_bwd)
+
+
+def _ranges(ranges, size):
+    if ranges is None:
+        return jnp.array([[0, size]], dtype=jnp.int64)
+    ranges = jnp.asarray(ranges, dtype=jnp.int64)
+    if ranges.ndim != 2 or ranges.shape[1] != 2:
+        raise ValueError(f"ranges must have shape (k, 2) [start, length], got {ranges.shape}")
+    return ranges
+
+
+def resolve_backend(backend: str | None = None) -> str:
+    """"native" or "jax": ``backend`` if given, else native when it is available and JAX's
+    default backend is the CPU (decided at trace time)."""
+    if backend is None:
+        return "native" if jax.default_backend() == "cpu" and _native.available() else "jax"
+    if backend not in ("native", "jax"):
+        raise ValueError(f"backend must be 'native', 'jax' or None, got {backend!r}")
+    if backend == "native" and not _native.available():
+        raise ValueError(f"backend: the native kernel is not available ({_native.unavailable_reason()})")
+    return backend
+
+
+def induced_velocity(points, segments: Segments, block: int = DEFAULT_BLOCK, backend: str | None = None,
+                     target_ranges=None, segment_ranges=None):
     """Velocity [m/s] induced at ``points`` (N, 3) by ``segments`` (summed over segments).
 
-    Targets are processed in blocks of ``block`` (``lax.map``). Reverse mode uses the
-    hand-written block VJP (:func:`_pairwise_vjp`) and keeps only the inputs as residuals,
-    i.e. the kernel is checkpointed: no (targets x segments) array is stored.
+    ``backend``: "native" (C++ FFI kernel), "jax" (targets in blocks of ``block``,
+    ``lax.map``), or None (native on CPU when available). Reverse mode keeps only the inputs
+    as residuals in both (the kernel is checkpointed: no (targets x segments) array is stored).
+
+    ``target_ranges``, ``segment_ranges``: optional int arrays (k, 2) of [start, length] rows
+    (runtime values, static k) naming the targets and segments that take part: the output is 0
+    at other targets. The segments left out must carry zero circulation and be inert (e.g. the
+    not yet shed slots of a preallocated wake, whose values never reach any result): the
+    native kernel skips them (their cotangents are 0), the JAX kernel sums them (exact zeros).
     """
     points = jnp.asarray(points)
     n = points.shape[0]
     if n == 0 or segments.size == 0:
         return jnp.zeros_like(points)
+    tr, sr = _ranges(target_ranges, n), _ranges(segment_ranges, segments.size)
+    if resolve_backend(backend) == "native":
+        return _native_kernel(points.astype(jnp.float64), _segment_rows(segments).astype(jnp.float64), tr, sr)
     seg = tuple(segments.a[:, k][None] for k in range(3)) + tuple(
         segments.b[:, k][None] for k in range(3)) + (segments.gamma[None], segments.core2[None])
     num_blocks = -(-n // block)
@@ -200,8 +271,12 @@ def induced_velocity(points, segments: Segments, block: int = DEFAULT_BLOCK):
     # Padded targets sit far away so they never produce 0/0 (their output is discarded).
     padded = jnp.concatenate([points, jnp.full((pad, 3), 1e6, points.dtype)]) if pad else points
     blocks = padded.reshape(num_blocks, block, 3)
-    out = _blocked(blocks, seg).reshape(num_blocks * block, 3)
-    return out[:n]
+    out = _blocked(blocks, seg).reshape(num_blocks * block, 3)[:n]
+    if target_ranges is not None:
+        idx = jnp.arange(n)[:, None]
+        inside = jnp.any((idx >= tr[None, :, 0]) & (idx < tr[None, :, 0] + tr[None, :, 1]), axis=1)
+        out = jnp.where(inside[:, None], out, 0.0)
+    return out
 
 
 def ring_influence(points, corners, core2):
@@ -228,4 +303,4 @@ def ring_influence(points, corners, core2):
     return jnp.sum(coef[..., None] * cross, axis=2)
 
 
-__all__ = ["Segments", "induced_velocity", "ring_influence", "DEFAULT_BLOCK"]
+__all__ = ["Segments", "induced_velocity", "ring_influence", "resolve_backend", "DEFAULT_BLOCK"]

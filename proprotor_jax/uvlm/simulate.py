@@ -2,10 +2,14 @@
 
 A pure function of its array inputs (rotor chord/twist/radii, omega, v_inf, air, wing
 geometry): jit-able and reverse-differentiable. Counts (revolutions, steps, panels, chunks) are
-static Python integers. The time loop is ``lax.scan`` over :func:`step.make_step`; the wake
-capacity is preallocated per *chunk* of steps (a few static sizes instead of one size for the
-whole run: the all-pairs free-wake cost grows with the square of the wake size, and a chunk
-only pays for the rows it can hold), and wakes are padded between chunks.
+static Python integers. The time loop is ``lax.scan`` over :func:`step.make_step` (the scanned
+input is the step index). The wake is preallocated: with the native kernel (default on CPU)
+one capacity for the whole run, and the kernel is told at run time how many wake rows exist
+(it skips the empty slots, so the all-pairs cost follows the real wake and one step body is
+compiled); with the pure-JAX kernel, which pays for every slot, the capacity is preallocated per
+*chunk* of steps (a few static sizes: the all-pairs free-wake cost grows with the square of the
+wake size, and a chunk only pays for the rows it can hold), and wakes are padded between chunks.
+Both give the same results (tests/test_uvlm_rotor.py).
 
 Start-up (rotor): by default a prescribed helical wake of ``initial_wake_revolutions`` (1)
 revolution is laid behind each blade at t = 0 (pitch from the free stream plus the momentum
@@ -30,7 +34,7 @@ from .._validate import as_concrete_array, is_concrete
 from ..atmosphere import Atmosphere
 from ..geometry import Rotor
 from .corrections import Corrections
-from .kernel import induced_velocity, ring_influence
+from .kernel import induced_velocity, resolve_backend, ring_influence
 from .lattice import (
     SurfaceGeometry,
     Wing,
@@ -272,7 +276,8 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         trailing_edge_offset: the last ring's aft segment lies this fraction of the step's
             travel behind the trailing edge (0.25 as PteraSoftware; K&P use 0.2-0.3).
         symmetry: use the B-fold symmetry of an isolated rotor (default: when there is no wing).
-        wake_chunks: number of static wake capacities (default 3, fewer for short runs).
+        wake_chunks: number of static wake capacities (default 1 with the native kernel, which
+            skips the empty wake slots at run time; 3 with the JAX kernel, fewer for short runs).
         max_wake_rows: keep at most this many wake ring rows per surface (oldest dropped).
         start_azimuth: azimuth [rad] of blade 1 at t = 0 (0: along +y).
         block: target block size of the Biot-Savart kernel.
@@ -357,7 +362,12 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         raise ValueError(f"initial_wake must be 'helix' or 'none', got {initial_wake!r}")
     for s in snapshot_steps:
         _check_count(s, "snapshot_steps entry", 0)
-    wake_chunks = min(3, num_steps) if wake_chunks is None else _check_count(wake_chunks, "wake_chunks")
+    if wake_chunks is None:
+        # the native kernel skips the empty slots of the preallocated wake at run time, so one
+        # capacity (one compiled step) costs no extra pairs; the JAX kernel pays for every slot
+        wake_chunks = 1 if resolve_backend(None) == "native" else min(3, num_steps)
+    else:
+        wake_chunks = _check_count(wake_chunks, "wake_chunks")
     wake_chunks = min(wake_chunks, num_steps)
 
     v_inf = jnp.asarray(v_inf, dtype=jnp.float64)
@@ -467,8 +477,8 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         wakes = tuple(pad_wake(w, cap - w.gamma.shape[1]) if cap > w.gamma.shape[1]
                       else truncate_wake(w, cap) for w in carry[0])
         carry = (wakes, carry[1], carry[2])
-        step = make_step(ctx, [cap] * len(groups))
-        carry, out = jax.lax.scan(step, carry, None, length=end - start)
+        step = make_step(ctx, [cap] * len(groups), num_initial)
+        carry, out = jax.lax.scan(step, carry, jnp.arange(start, end))
         outs.append(out)
         if end in snap:
             snapshots.append((end, list(carry[0]), [g.geometry(carry[2]).ring_nodes for g in groups]))

@@ -29,7 +29,8 @@ import jax.numpy as jnp
 from .corrections import apply_strip_corrections
 from .kernel import Segments, induced_velocity, ring_influence
 from .lattice import SurfaceGeometry, ring_corners, rotation_about_minus_x, rotor_body_velocity
-from .wake import grid_segment_strengths, grid_segments, shed_and_convect
+from .wake import (grid_segment_strengths, grid_segments, grid_segments_by_row, shed_and_convect,
+                   wake_prefix_length)
 
 X_HAT = np.array([1.0, 0.0, 0.0])  # NumPy: module constants must not become tracers
 
@@ -211,11 +212,14 @@ def _solve(ctx: StepContext, geoms, rhs):
     return [gamma0, gamma1]
 
 
-def make_step(ctx: StepContext, capacities):
+def make_step(ctx: StepContext, capacities, num_initial=0):
     """The scan body for wakes of the given ring capacities (static per group).
 
-    carry = (wakes: tuple of WakeState, gamma_prev: tuple of (S, m, n), t)
-    output per step: dict of loads.
+    carry = (wakes: tuple of WakeState, gamma_prev: tuple of (S, m, n), t); the scanned input
+    is the step index n (int), output per step: dict of loads. At step n a wake holds
+    min(num_initial + n, capacity) shed ring rows; the kernel is told which wake segments and
+    nodes exist so far (``target_ranges``/``segment_ranges``) and the native kernel skips the
+    empty preallocated slots (exact: they carry zero circulation and reach no result).
     """
     groups, dt, air = ctx.groups, ctx.dt, ctx.air
     row_ages = [jnp.arange(c + 1) * dt for c in capacities]
@@ -223,8 +227,30 @@ def make_step(ctx: StepContext, capacities):
     def wake_segments(wakes):
         parts = []
         for g, w, ages in zip(groups, wakes, row_ages):
-            parts.append(g.with_images(grid_segments(w.nodes, w.gamma, ctx.core2_fn, ages)))
+            parts.append(g.with_images(grid_segments_by_row(w.nodes, w.gamma, ctx.core2_fn, ages)))
         return Segments.concatenate(parts)
+
+    def wake_segment_ranges(active, offset):
+        """[start, length] of the live prefix of every (group, image, surface) wake grid."""
+        rows, off = [], offset
+        for g, cap, act in zip(groups, capacities, active):
+            per = (cap + 1) * (2 * g.n + 1)
+            live = wake_prefix_length(act, g.n)
+            for _ in range(g.images.shape[0] * g.num_stored):
+                rows.append(jnp.stack([jnp.asarray(off, jnp.int64), live.astype(jnp.int64)]))
+                off += per
+        return jnp.stack(rows)
+
+    def wake_node_ranges(active, offset):
+        """[start, length] of the live node rows 0..active of every stored wake surface."""
+        rows, off = [], offset
+        for g, cap, act in zip(groups, capacities, active):
+            per = cap * (g.n + 1)
+            live = jnp.minimum(act + 1, cap) * (g.n + 1)
+            for _ in range(g.num_stored):
+                rows.append(jnp.stack([jnp.asarray(off, jnp.int64), live.astype(jnp.int64)]))
+                off += per
+        return jnp.stack(rows)
 
     def bound_segments(geoms, gammas, core2):
         parts = []
@@ -242,11 +268,13 @@ def make_step(ctx: StepContext, capacities):
             off += cnt
         return out
 
-    def step(carry, _):
+    def step(carry, index):
         wakes, gamma_prev, t = carry
+        active = [jnp.minimum(num_initial + index, cap) for cap in capacities]
         geoms = [g.geometry(t) for g in groups]
         mids = [segment_midpoints(geo.ring_nodes, geo.trailing_edge) for geo in geoms]
         wsegs = wake_segments(wakes)
+        wranges = wake_segment_ranges(active, 0)
 
         # 2. wake-induced velocity at the collocation points and at one point per strip
         #    (the first row's 1/4-chord midpoints: effective inflow of the strip corrections)
@@ -255,7 +283,7 @@ def make_step(ctx: StepContext, capacities):
             shapes1 += [geo.collocation.shape, sm[:, 0].shape]
         tg1 = jnp.concatenate([_flat(x) for geo, (sm, _, _, _) in zip(geoms, mids)
                                for x in (geo.collocation, sm[:, 0])])
-        p1 = split(induced_velocity(tg1, wsegs, ctx.block), shapes1)
+        p1 = split(induced_velocity(tg1, wsegs, ctx.block, segment_ranges=wranges), shapes1)
         rhs = []
         for gi, (g, geo) in enumerate(zip(groups, geoms)):
             v = g.kinematic(geo.collocation, t) + p1[2 * gi]
@@ -272,12 +300,18 @@ def make_step(ctx: StepContext, capacities):
         for sm, _, cm, _ in mids:
             shapes2 += [sm.shape, cm.shape]
             tg2 += [_flat(sm), _flat(cm)]
+        num_bound_targets = sum(x.shape[0] for x in tg2)
         if ctx.free_wake:
             for w in wakes:
                 shapes2.append(w.nodes[:, :-1].shape)
                 tg2.append(_flat(w.nodes[:, :-1]))
+        tranges = jnp.array([[0, num_bound_targets]], dtype=jnp.int64)
+        if ctx.free_wake:
+            tranges = jnp.concatenate([tranges, wake_node_ranges(active, num_bound_targets)])
+        sranges = jnp.concatenate([jnp.array([[0, bsegs.size]], dtype=jnp.int64),
+                                   wake_segment_ranges(active, bsegs.size)])
         p2 = split(induced_velocity(jnp.concatenate(tg2), Segments.concatenate([bsegs, wsegs]),
-                                    ctx.block), shapes2)
+                                    ctx.block, target_ranges=tranges, segment_ranges=sranges), shapes2)
         out = {}
         for gi, (g, geo, (sm, sv, cm, cv), gam, gp) in enumerate(zip(groups, geoms, mids, gammas, gamma_prev)):
             v_s, v_c = p2[2 * gi], p2[2 * gi + 1]

@@ -73,6 +73,38 @@ def grid_segments(nodes, gamma, core2_fn=None, row_age=None):
     )
 
 
+def grid_segments_by_row(nodes, gamma, core2_fn, row_age):
+    """The segments of :func:`grid_segments` ordered by age row, for wakes.
+
+    Per surface (leading axes ...), row i = 0..M holds the N spanwise segments of node row i,
+    then the N+1 chordwise segments of ring row i (row M: N+1 zero-length, zero-strength
+    placeholders on node row M), so a surface has (M+1)(2N+1) segments and those of the rows
+    shed so far form a prefix (:func:`wake_prefix_length`), which lets the kernel skip the
+    empty slots of a preallocated wake at run time.
+    """
+    g_span, g_chord = grid_segment_strengths(gamma)
+    zc = jnp.zeros_like(g_chord[..., :1, :])
+    g_chord = jnp.concatenate([g_chord, zc], axis=-2)  # (..., M+1, N+1)
+    a_span, b_span = nodes[..., :, :-1, :], nodes[..., :, 1:, :]
+    a_chord = nodes
+    b_chord = jnp.concatenate([nodes[..., 1:, :, :], nodes[..., -1:, :, :]], axis=-3)
+    mid = jnp.concatenate([0.5 * (row_age[1:] + row_age[:-1]), row_age[-1:]])
+    c_span = core2_fn(g_span, jnp.broadcast_to(row_age[:, None], g_span.shape))
+    c_chord = core2_fn(g_chord, jnp.broadcast_to(mid[:, None], g_chord.shape))
+    lead = g_span.shape[:-1]  # (..., M+1)
+
+    def rows(x_span, x_chord):
+        return jnp.concatenate([x_span, x_chord], axis=len(lead)).reshape((-1,) + x_span.shape[len(lead) + 1:])
+
+    return Segments(rows(a_span, a_chord), rows(b_span, b_chord), rows(g_span, g_chord), rows(c_span, c_chord))
+
+
+def wake_prefix_length(active_rings, num_span):
+    """Number of leading segments per surface in :func:`grid_segments_by_row` that can be
+    non-zero when ``active_rings`` ring rows have been shed: rows 0..active_rings."""
+    return (active_rings + 1) * (2 * num_span + 1)
+
+
 def core_law(core_radius, viscosity_kinematic, squire):
     """The squared-core function (gamma_seg, age) -> rc^2 [m^2]."""
 
@@ -135,6 +167,8 @@ __all__ = [
     "WakeState",
     "grid_segment_strengths",
     "grid_segments",
+    "grid_segments_by_row",
+    "wake_prefix_length",
     "core_law",
     "shed_and_convect",
     "pad_wake",

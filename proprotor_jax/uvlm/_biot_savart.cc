@@ -1,0 +1,275 @@
+// Native CPU Biot-Savart kernel of proprotor_jax.uvlm (forward and reverse), an XLA FFI target.
+//
+// The same regularized straight-segment formula as kernel.py::_pairwise,
+//   v(p) = sum_j gamma_j/(4 pi) (r1 x r2) (r0 . (r1/|r1| - r2/|r2|)) / (|r1 x r2|^2 + core2_j |r0|^2),
+// with the same floors (1e-24 m^2 under the square roots, 1e-40 m^4 in the denominator).
+// The reverse pass is one fused sweep over all (target, segment) pairs: the target cotangents
+// are summed in registers, the segment cotangents in per-thread arrays (reduced at the end), so
+// it costs about 1.5 forward sweeps and stores nothing but its inputs.
+//
+// Built at first use by native.py (g++ -O3 -march=native -fopenmp-simd -fno-math-errno: IEEE
+// arithmetic, no fast-math; `#pragma omp simd` vectorizes the inner loop over segments).
+// Threads: std::thread workers claiming chunks of targets (count from native.py, attribute
+// `threads`); the reverse pass keeps one segment-cotangent array per worker.
+//
+// Layout: points (n, 3) row-major; segments (8, m): rows ax ay az bx by bz gamma core2;
+// target_ranges (kt, 2) and segment_ranges (ks, 2), int64 [start, length]: only those targets
+// and segments take part (runtime values: a preallocated wake passes the rows shed so far).
+// Outputs at other targets are 0, cotangents of other targets and segments are 0: the caller
+// guarantees that the segments left out carry zero circulation and influence nothing.
+
+#include <cmath>
+#include <cstdint>
+#include <atomic>
+#include <thread>
+#include <utility>
+#include <algorithm>
+#include <vector>
+
+#include "xla/ffi/api/ffi.h"
+
+namespace ffi = xla::ffi;
+
+namespace {
+
+constexpr double kFourPi = 12.566370614359172;
+constexpr double kLength2Floor = 1e-24;
+constexpr double kDenomFloor = 1e-40;
+// Segments per cache block (inputs + precomputed rows + accumulators stay in L1/L2).
+constexpr int64_t kSegBlock = 512;
+
+struct Seg {
+  const double *ax, *ay, *az, *bx, *by, *bz, *gamma, *core2;
+  std::vector<double> pre;  // r0x r0y r0z r0sq kappa = 4 pi (core2 r0sq + floor)
+  const double *r0x, *r0y, *r0z, *r0s, *kap;
+  int64_t m;
+  Seg(const double* s, int64_t m_) : m(m_) {
+    ax = s; ay = s + m; az = s + 2 * m; bx = s + 3 * m; by = s + 4 * m; bz = s + 5 * m;
+    gamma = s + 6 * m; core2 = s + 7 * m;
+    pre.resize(5 * m);
+    double *x = pre.data(), *y = x + m, *z = y + m, *q = z + m, *k = q + m;
+    for (int64_t j = 0; j < m; ++j) {
+      x[j] = bx[j] - ax[j]; y[j] = by[j] - ay[j]; z[j] = bz[j] - az[j];
+      q[j] = x[j] * x[j] + y[j] * y[j] + z[j] * z[j];
+      k[j] = kFourPi * (core2[j] * q[j] + kDenomFloor);
+    }
+    r0x = x; r0y = y; r0z = z; r0s = q; kap = k;
+  }
+};
+
+// Active index lists from [start, length] ranges (clamped to [0, size)).
+std::vector<int64_t> active_targets(const int64_t* r, int64_t k, int64_t size) {
+  std::vector<int64_t> idx;
+  for (int64_t q = 0; q < k; ++q) {
+    const int64_t a = std::max<int64_t>(0, r[2 * q]), b = std::min<int64_t>(size, r[2 * q] + r[2 * q + 1]);
+    for (int64_t i = a; i < b; ++i) idx.push_back(i);
+  }
+  return idx;
+}
+
+// Segment blocks [j0, j1) of at most kSegBlock inside the active ranges.
+std::vector<std::pair<int64_t, int64_t>> segment_blocks(const int64_t* r, int64_t k, int64_t size) {
+  std::vector<std::pair<int64_t, int64_t>> out;
+  for (int64_t q = 0; q < k; ++q) {
+    const int64_t a = std::max<int64_t>(0, r[2 * q]), b = std::min<int64_t>(size, r[2 * q] + r[2 * q + 1]);
+    for (int64_t j0 = a; j0 < b; j0 += kSegBlock) out.emplace_back(j0, std::min(b, j0 + kSegBlock));
+  }
+  return out;
+}
+
+// Runs body(worker, q0, q1) over [0, n) in chunks claimed dynamically by `threads` workers
+// (the caller is worker 0): a worker that is descheduled (another process on the core) does
+// not hold the others up.
+template <typename F>
+void parallel_ranges(int64_t n, int threads, F&& body) {
+  constexpr int64_t kChunk = 32;
+  const int nt = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(threads, (n + kChunk - 1) / kChunk)));
+  std::atomic<int64_t> next{0};
+  auto worker = [&](int t) {
+    for (;;) {
+      const int64_t q0 = next.fetch_add(kChunk);
+      if (q0 >= n) break;
+      body(t, q0, std::min(n, q0 + kChunk));
+    }
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(nt - 1);
+  for (int t = 1; t < nt; ++t) pool.emplace_back(worker, t);
+  worker(0);
+  for (auto& th : pool) th.join();
+}
+
+// The forward sweep runs ~30 % faster with 256-bit vectors than with 512-bit ones on the
+// project's (virtualized Sapphire Rapids) machines; the reverse sweep is faster with 512-bit
+// ones (measured, same data). Without AVX-512 the attribute changes nothing.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define PROPROTOR_FORWARD_TARGET __attribute__((target("prefer-vector-width=256")))
+#else
+#define PROPROTOR_FORWARD_TARGET
+#endif
+
+PROPROTOR_FORWARD_TARGET
+void forward_chunk(const double* p, const int64_t* targets, int64_t q0, int64_t q1, const Seg& s,
+                   const std::vector<std::pair<int64_t, int64_t>>& blocks, double* out) {
+  for (const auto& [j0, j1] : blocks) {
+    for (int64_t q = q0; q < q1; ++q) {
+      const int64_t i = targets[q];
+      const double px = p[3 * i], py = p[3 * i + 1], pz = p[3 * i + 2];
+      double vx = 0.0, vy = 0.0, vz = 0.0;
+#pragma omp simd reduction(+ : vx, vy, vz)
+      for (int64_t j = j0; j < j1; ++j) {
+        const double r1x = px - s.ax[j], r1y = py - s.ay[j], r1z = pz - s.az[j];
+        const double r2x = px - s.bx[j], r2y = py - s.by[j], r2z = pz - s.bz[j];
+        const double cx = r1y * r2z - r1z * r2y, cy = r1z * r2x - r1x * r2z, cz = r1x * r2y - r1y * r2x;
+        const double s1 = std::sqrt(r1x * r1x + r1y * r1y + r1z * r1z + kLength2Floor);
+        const double s2 = std::sqrt(r2x * r2x + r2y * r2y + r2z * r2z + kLength2Floor);
+        const double d1 = s.r0x[j] * r1x + s.r0y[j] * r1y + s.r0z[j] * r1z;
+        const double d2 = s.r0x[j] * r2x + s.r0y[j] * r2y + s.r0z[j] * r2z;
+        const double den = kFourPi * (cx * cx + cy * cy + cz * cz) + s.kap[j];
+        // gamma (d1/s1 - d2/s2) / den with one division
+        const double coef = s.gamma[j] * (d1 * s2 - d2 * s1) / (s1 * s2 * den);
+        vx += coef * cx; vy += coef * cy; vz += coef * cz;
+      }
+      out[3 * i] += vx; out[3 * i + 1] += vy; out[3 * i + 2] += vz;
+    }
+  }
+}
+
+void forward(const double* p, const std::vector<int64_t>& targets, const Seg& s,
+             const std::vector<std::pair<int64_t, int64_t>>& blocks, double* out, int threads) {
+  parallel_ranges(static_cast<int64_t>(targets.size()), threads, [&](int, int64_t q0, int64_t q1) {
+    forward_chunk(p, targets.data(), q0, q1, s, blocks, out);
+  });
+}
+
+void backward(const double* p, const std::vector<int64_t>& targets, const Seg& s,
+              const std::vector<std::pair<int64_t, int64_t>>& blocks, const double* w, double* gp,
+              double* gseg, int threads) {
+  const int64_t m = s.m;
+  const int64_t n = static_cast<int64_t>(targets.size());
+  const int nt = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(threads, (n + 31) / 32)));
+  std::vector<double> acc(static_cast<size_t>(nt) * 8 * m, 0.0);
+  parallel_ranges(n, nt, [&](int t, int64_t q0, int64_t q1) {
+    double* A = acc.data() + static_cast<size_t>(t) * 8 * m;
+    double *gax = A, *gay = A + m, *gaz = A + 2 * m, *gbx = A + 3 * m, *gby = A + 4 * m,
+           *gbz = A + 5 * m, *gg = A + 6 * m, *gc = A + 7 * m;
+    for (const auto& [j0, j1] : blocks) {
+      for (int64_t q = q0; q < q1; ++q) {
+        const int64_t i = targets[q];
+        const double px = p[3 * i], py = p[3 * i + 1], pz = p[3 * i + 2];
+        const double wx = w[3 * i], wy = w[3 * i + 1], wz = w[3 * i + 2];
+        double sx = 0.0, sy = 0.0, sz = 0.0;
+#pragma omp simd reduction(+ : sx, sy, sz)
+        for (int64_t j = j0; j < j1; ++j) {
+          const double q0x = s.r0x[j], q0y = s.r0y[j], q0z = s.r0z[j], gam = s.gamma[j];
+          const double r1x = px - s.ax[j], r1y = py - s.ay[j], r1z = pz - s.az[j];
+          const double r2x = px - s.bx[j], r2y = py - s.by[j], r2z = pz - s.bz[j];
+          const double cx = r1y * r2z - r1z * r2y, cy = r1z * r2x - r1x * r2z, cz = r1x * r2y - r1y * r2x;
+          const double s1 = std::sqrt(r1x * r1x + r1y * r1y + r1z * r1z + kLength2Floor);
+          const double s2 = std::sqrt(r2x * r2x + r2y * r2y + r2z * r2z + kLength2Floor);
+          const double den = kFourPi * (cx * cx + cy * cy + cz * cz) + s.kap[j];
+          const double z = 1.0 / (s1 * s2 * den);
+          const double inv1 = s2 * den * z, inv2 = s1 * den * z, inv_den = s1 * s2 * z;
+          const double d1 = q0x * r1x + q0y * r1y + q0z * r1z;
+          const double d2 = q0x * r2x + q0y * r2y + q0z * r2z;
+          const double proj = d1 * inv1 - d2 * inv2;
+          const double coef = gam * proj * inv_den;
+          const double big_w = wx * cx + wy * cy + wz * cz;        // dL/dcoef
+          const double p_bar = big_w * gam * inv_den;              // dL/dproj
+          const double d_bar = -big_w * coef * inv_den * kFourPi;  // dL/dD, D = |c|^2 + core2 r0^2
+          const double ccx = coef * wx + 2.0 * d_bar * cx, ccy = coef * wy + 2.0 * d_bar * cy,
+                       ccz = coef * wz + 2.0 * d_bar * cz;         // dL/dc
+          const double e1 = p_bar * inv1, e2 = p_bar * inv2, k2 = 2.0 * d_bar * s.core2[j];
+          const double r0bx = e1 * r1x - e2 * r2x + k2 * q0x;
+          const double r0by = e1 * r1y - e2 * r2y + k2 * q0y;
+          const double r0bz = e1 * r1z - e2 * r2z + k2 * q0z;
+          const double f1 = p_bar * d1 * inv1 * inv1 * inv1;
+          const double f2 = p_bar * d2 * inv2 * inv2 * inv2;
+          const double r1bx = e1 * q0x - f1 * r1x + (r2y * ccz - r2z * ccy);
+          const double r1by = e1 * q0y - f1 * r1y + (r2z * ccx - r2x * ccz);
+          const double r1bz = e1 * q0z - f1 * r1z + (r2x * ccy - r2y * ccx);
+          const double r2bx = -e2 * q0x + f2 * r2x + (ccy * r1z - ccz * r1y);
+          const double r2by = -e2 * q0y + f2 * r2y + (ccz * r1x - ccx * r1z);
+          const double r2bz = -e2 * q0z + f2 * r2z + (ccx * r1y - ccy * r1x);
+          sx += r1bx + r2bx; sy += r1by + r2by; sz += r1bz + r2bz;
+          gax[j] -= r1bx + r0bx; gay[j] -= r1by + r0by; gaz[j] -= r1bz + r0bz;
+          gbx[j] += r0bx - r2bx; gby[j] += r0by - r2by; gbz[j] += r0bz - r2bz;
+          gg[j] += big_w * proj * inv_den;
+          gc[j] += d_bar * s.r0s[j];
+        }
+        gp[3 * i] += sx; gp[3 * i + 1] += sy; gp[3 * i + 2] += sz;
+      }
+    }
+  });
+  for (int64_t k = 0; k < 8 * m; ++k) {
+    double v = 0.0;
+    for (int t = 0; t < nt; ++t) v += acc[static_cast<size_t>(t) * 8 * m + k];
+    gseg[k] = v;
+  }
+}
+
+ffi::Error check(const ffi::Buffer<ffi::F64>& points, const ffi::Buffer<ffi::F64>& segs,
+                 const ffi::Buffer<ffi::S64>& tr, const ffi::Buffer<ffi::S64>& sr) {
+  auto pd = points.dimensions();
+  auto sd = segs.dimensions();
+  if (pd.size() != 2 || pd[1] != 3) return ffi::Error::InvalidArgument("points must be (n, 3)");
+  if (sd.size() != 2 || sd[0] != 8) return ffi::Error::InvalidArgument("segments must be (8, m)");
+  if (tr.dimensions().size() != 2 || tr.dimensions()[1] != 2)
+    return ffi::Error::InvalidArgument("target_ranges must be (k, 2)");
+  if (sr.dimensions().size() != 2 || sr.dimensions()[1] != 2)
+    return ffi::Error::InvalidArgument("segment_ranges must be (k, 2)");
+  return ffi::Error::Success();
+}
+
+ffi::Error ForwardImpl(ffi::Buffer<ffi::F64> points, ffi::Buffer<ffi::F64> segs, ffi::Buffer<ffi::S64> tr,
+                       ffi::Buffer<ffi::S64> sr, ffi::ResultBuffer<ffi::F64> out, int64_t threads) {
+  if (auto e = check(points, segs, tr, sr); e.failure()) return e;
+  const int64_t n = points.dimensions()[0], m = segs.dimensions()[1];
+  double* o = out->typed_data();
+  for (int64_t k = 0; k < 3 * n; ++k) o[k] = 0.0;
+  if (m == 0 || n == 0) return ffi::Error::Success();
+  const auto targets = active_targets(tr.typed_data(), tr.dimensions()[0], n);
+  const auto blocks = segment_blocks(sr.typed_data(), sr.dimensions()[0], m);
+  Seg s(segs.typed_data(), m);
+  forward(points.typed_data(), targets, s, blocks, o, static_cast<int>(threads));
+  return ffi::Error::Success();
+}
+
+ffi::Error BackwardImpl(ffi::Buffer<ffi::F64> points, ffi::Buffer<ffi::F64> segs, ffi::Buffer<ffi::S64> tr,
+                        ffi::Buffer<ffi::S64> sr, ffi::Buffer<ffi::F64> ct,
+                        ffi::ResultBuffer<ffi::F64> gpoints, ffi::ResultBuffer<ffi::F64> gsegs,
+                        int64_t threads) {
+  if (auto e = check(points, segs, tr, sr); e.failure()) return e;
+  const int64_t n = points.dimensions()[0], m = segs.dimensions()[1];
+  double *gp = gpoints->typed_data(), *gs = gsegs->typed_data();
+  for (int64_t k = 0; k < 3 * n; ++k) gp[k] = 0.0;
+  for (int64_t k = 0; k < 8 * m; ++k) gs[k] = 0.0;
+  if (m == 0 || n == 0) return ffi::Error::Success();
+  const auto targets = active_targets(tr.typed_data(), tr.dimensions()[0], n);
+  const auto blocks = segment_blocks(sr.typed_data(), sr.dimensions()[0], m);
+  Seg s(segs.typed_data(), m);
+  backward(points.typed_data(), targets, s, blocks, ct.typed_data(), gp, gs, static_cast<int>(threads));
+  return ffi::Error::Success();
+}
+
+}  // namespace
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(ProprotorBiotSavartForward, ForwardImpl,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F64>>()
+                                  .Arg<ffi::Buffer<ffi::F64>>()
+                                  .Arg<ffi::Buffer<ffi::S64>>()
+                                  .Arg<ffi::Buffer<ffi::S64>>()
+                                  .Ret<ffi::Buffer<ffi::F64>>()
+                                  .Attr<int64_t>("threads"));
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(ProprotorBiotSavartBackward, BackwardImpl,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F64>>()
+                                  .Arg<ffi::Buffer<ffi::F64>>()
+                                  .Arg<ffi::Buffer<ffi::S64>>()
+                                  .Arg<ffi::Buffer<ffi::S64>>()
+                                  .Arg<ffi::Buffer<ffi::F64>>()
+                                  .Ret<ffi::Buffer<ffi::F64>>()
+                                  .Ret<ffi::Buffer<ffi::F64>>()
+                                  .Attr<int64_t>("threads"));
