@@ -80,6 +80,21 @@ def analyze(design: Design, settings: CaseSettings, with_oaspl: bool = True, det
     twist_curvature (the normalized KS measures of the module docstring)); with ``details`` it
     also holds per-station arrays (radii, chord, twist, Np, Tp, alpha, cl, cd, ...).
     """
+    model = aerodynamics_and_noise(design, settings, with_oaspl=with_oaspl, details=details)
+    out = derived_outputs(design, settings, model["thrust"], model["torque"], model["oaspl"],
+                          details=details)
+    if details:
+        out.update({k: v for k, v in model.items() if k not in out})
+    return out
+
+
+def aerodynamics_and_noise(design: Design, settings: CaseSettings, with_oaspl: bool = True,
+                           details: bool = False) -> dict:
+    """The expensive part of :func:`analyze`: thrust [N], torque [N m] and OASPL [dB] (0.0
+    placeholder without ``with_oaspl``) of the case's aerodynamic model; with ``details`` the
+    per-station loads and section data too. Everything else :func:`analyze` reports follows
+    from these three numbers and the design (:func:`derived_outputs`), which is why the
+    compiled Jacobian needs reverse passes for these three only."""
     air = Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
     rotor = rotor_from_design(design, num_stations=settings.num_stations, polar=naca0012())
     omega = design.omega
@@ -108,11 +123,6 @@ def analyze(design: Design, settings: CaseSettings, with_oaspl: bool = True, det
         loads["Tp"] = jnp.mean(loads["Tp_t"], axis=(0, 1))
         if details:
             out["wing_lift_coefficient"] = sim.wing_lift_coefficient
-    power = torque * omega
-    # eta = T V / P, defined as 0 for T <= 0 (docs/physics.md §0); the double where keeps the
-    # unused branch's gradient finite
-    positive = (thrust > 0) & (power > 0)
-    efficiency = jnp.where(positive, thrust * v_inf / jnp.where(positive, power, 1.0), 0.0)
     if with_oaspl and acoustics_available():
         if settings.model == "bemt":
             oaspl = _acoustics.rotor_oaspl(rotor, loads["Np"], loads["Tp"], omega, v_inf, settings.observer,
@@ -123,9 +133,26 @@ def analyze(design: Design, settings: CaseSettings, with_oaspl: bool = True, det
                                                     observer_moves_with_rotor=settings.observer_moves_with_rotor)
     else:
         oaspl = jnp.zeros(())
+    out.update(thrust=thrust, torque=torque, oaspl=oaspl)
+    if details:
+        out.update(loads)
+    return out
+
+
+def derived_outputs(design: Design, settings: CaseSettings, thrust, torque, oaspl,
+                    details: bool = False) -> dict:
+    """Power [W], efficiency [-] and the concavity measures from the design and the model's
+    thrust [N], torque [N m] (and OASPL [dB], passed through): the cheap part of
+    :func:`analyze`."""
+    rotor = rotor_from_design(design, num_stations=settings.num_stations, polar=naca0012())
+    power = torque * design.omega
+    # eta = T V / P, defined as 0 for T <= 0 (docs/physics.md §0); the double where keeps the
+    # unused branch's gradient finite
+    positive = (thrust > 0) & (power > 0)
+    efficiency = jnp.where(positive, thrust * settings.v_inf / jnp.where(positive, power, 1.0), 0.0)
     chord_curv = second_derivative(rotor.chord, rotor.radii) * TIP_RADIUS**2 / BASELINE_CHORD
     twist_curv = second_derivative(rotor.twist, rotor.radii) * TIP_RADIUS**2
-    out.update(
+    out = dict(
         efficiency=efficiency,
         thrust=thrust,
         torque=torque,
@@ -136,7 +163,7 @@ def analyze(design: Design, settings: CaseSettings, with_oaspl: bool = True, det
     )
     if details:
         out.update(radii=rotor.radii, chord=rotor.chord, twist=rotor.twist, chord_d2=chord_curv,
-                   twist_d2=twist_curv, **{k: v for k, v in loads.items()})
+                   twist_d2=twist_curv)
     return out
 
 
@@ -385,16 +412,27 @@ def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool):
     """The one compiled function of a case: x -> (outputs (7,), d outputs / dx (7, 13)).
 
     Cached by the (frozen, hashable) settings, so every DesignProblem of the same case in a
-    process shares one compilation. One forward pass, one vectorized reverse pass.
+    process shares one compilation. One forward pass of the model and one vectorized reverse
+    pass over its primary outputs only (thrust, torque and, when constrained, OASPL: two or
+    three cotangents, not seven); the outputs derived from them (efficiency, power, concavity)
+    are chained on by forward mode, which costs nothing next to the model.
     """
+    primary_names = ("thrust", "torque", "oaspl") if with_oaspl else ("thrust", "torque")
 
-    def output_vector(x):
-        out = analyze(_design_from_scaled(x, settings), settings, with_oaspl=with_oaspl)
+    def primary_vector(x):
+        out = aerodynamics_and_noise(_design_from_scaled(x, settings), settings, with_oaspl=with_oaspl)
+        return jnp.stack([out[k] for k in primary_names])
+
+    def output_vector(x, primary):
+        oaspl = primary[2] if with_oaspl else jnp.zeros(())
+        out = derived_outputs(_design_from_scaled(x, settings), settings, primary[0], primary[1], oaspl)
         return jnp.stack([out[k] for k in OUTPUT_NAMES])
 
     def outputs_and_jacobian(x):
-        values, vjp = jax.vjp(output_vector, x)
-        return values, jax.vmap(vjp)(jnp.eye(values.shape[0]))[0]
+        primary, vjp = jax.vjp(primary_vector, x)
+        d_primary = jax.vmap(vjp)(jnp.eye(primary.shape[0]))[0]  # (n_primary, 13)
+        d_x, d_p = jax.jacfwd(output_vector, argnums=(0, 1))(x, primary)
+        return output_vector(x, primary), d_x + d_p @ d_primary
 
     return jax.jit(outputs_and_jacobian)
 
