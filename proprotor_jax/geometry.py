@@ -103,7 +103,8 @@ def baseline_design() -> Design:
     return Design(
         omega=rpm_to_omega(BASELINE_RPM),
         chord_cp=np.full(cp_radii.shape, BASELINE_CHORD),
-        twist_cp=np.asarray(baseline_twist(cp_radii)),
+        # NumPy, not baseline_twist's jnp: the baseline is data, also when built under a trace
+        twist_cp=np.arctan(GEOMETRIC_PITCH / (2.0 * np.pi * cp_radii)),
         cp_radii=cp_radii,
     )
 

@@ -157,3 +157,14 @@ def test_polar_lookup_matches_scipy_between_rows_and_outside_the_table():
     narrow, wide = polar(a2, re2), polar(a2, jnp.broadcast_to(re2, (6, 5)))
     np.testing.assert_array_equal(np.asarray(narrow[0]), np.asarray(wide[0]))
     np.testing.assert_array_equal(np.asarray(narrow[1]), np.asarray(wide[1]))
+
+
+def test_baseline_design_can_be_built_inside_jit():
+    """The baseline is data: building it inside a traced function gives the same numbers
+    (it used to convert a traced array to NumPy and fail)."""
+    eager = pj.baseline_design()
+    traced = jax.jit(lambda: pj.baseline_design().twist_cp)()
+    np.testing.assert_array_equal(np.asarray(traced), np.asarray(eager.twist_cp))
+    # and it is the study's 16-inch pitch: tan(theta) = P / (2 pi r)
+    np.testing.assert_allclose(np.tan(np.asarray(eager.twist_cp)) * 2 * np.pi * np.asarray(eager.cp_radii),
+                               16 * 0.0254, rtol=1e-14)
