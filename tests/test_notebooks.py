@@ -8,11 +8,11 @@ comparison with result.json). The notebooks are executed by one fixture, two ker
 machine (each kernel is one process; JAX compilation, which dominates, is single-threaded),
 and each test checks one notebook's outcome. The figures go to test-artifacts/notebooks/.
 
-Budget: measured on the shared 2-core machine (load average 3.5-4.4 from other jobs): total
-wall 182 s, kernel CPU 228 s (01: 80 s, 02: 67 s, 03: 75 s, 04: 102 s of wall, two at a time);
-compilations dominate (BEMT, compact F1A, three free-wake UVLM set-ups, two design problems and
-their report functions). With two kernels on an idle 2-core machine that is about 2 min of wall
-time. If the suite needs the time back, mark ``test_notebook_runs`` slow.
+Budget (2-core machine, two kernels at a time, one shared JAX compilation cache): 102 s wall
+with one other job on the machine (helper measurement, native UVLM kernel); 215 s wall / 280 s
+kernel CPU while a paper-size UVLM optimization ran beside it (load 5). Compilations dominate
+(BEMT, compact F1A, the free-wake UVLM set-ups, two design problems and their report
+functions). If the suite needs the time back, mark ``test_notebook_runs`` slow.
 """
 
 from __future__ import annotations
