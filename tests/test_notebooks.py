@@ -8,8 +8,9 @@ comparison with result.json). The notebooks are executed by one fixture, two ker
 machine (each kernel is one process; JAX compilation, which dominates, is single-threaded),
 and each test checks one notebook's outcome. The figures go to test-artifacts/notebooks/.
 
-Budget (2-core machine, two kernels at a time, one shared JAX compilation cache): 102 s wall
-with one other job on the machine (helper measurement, native UVLM kernel); 215 s wall / 280 s
+Budget (2-core machine, two kernels at a time, one shared JAX compilation cache): 122.5 s wall,
+240.7 s kernel CPU on an otherwise quiet machine (01: 55 s, 02: 59 s, 03: 66 s, 04: 64 s);
+215 s wall / 280 s
 kernel CPU while a paper-size UVLM optimization ran beside it (load 5). Compilations dominate
 (BEMT, compact F1A, the free-wake UVLM set-ups, two design problems and their report
 functions). If the suite needs the time back, mark ``test_notebook_runs`` slow.
