@@ -66,8 +66,10 @@ def test_gradients_vs_finite_differences():
                 best = min(e for _, e in errs)
                 worst[(k, group, name)] = best
                 # the comparison is meaningful: the error falls from the largest step before
-                # round-off takes over (or is already at round-off)
-                assert min(e for _, e in errs[1:4]) < errs[0][1] or errs[0][1] < 1e-9
+                # round-off takes over, or it is already at the FD noise floor at the largest
+                # step (1e-8: a twist derivative of eta is nearly linear, and 1e-15 noise in eta
+                # over h = 1e-3 is ~1e-9..1e-8 relative, which then sets the level)
+                assert min(e for _, e in errs[1:4]) < errs[0][1] or errs[0][1] < 1e-8
     key = max(worst, key=worst.get)
     print(f"max best-step relative gradient error: {worst[key]:.2e} (point {key[0]}, "
           f"d{key[1]}/d{key[2]}); {len(worst)} pairs")
