@@ -80,8 +80,7 @@ def main(argv=None) -> int:
     for d, style, label in ((finals["bemt"][0], ":", "initial"), (finals["bemt"][1], "-", "final")):
         r = d["radii"] / TIP_RADIUS
         ax[1, 2].plot(r, np.rad2deg(d["alpha"]), style, color="C1", label=f"BEMT alpha {label}")
-        twin = ax[1, 2]
-        twin.plot(r, 100 * d["cd"], style, color="C2", label=f"BEMT 100 cd {label}")
+        ax[1, 2].plot(r, 100 * d["cd"], style, color="C2", label=f"BEMT 100 cd {label}")
     ax[1, 0].set(xlabel="r / R_tip", ylabel="Np [N/m]", title="normal loading (per blade)")
     ax[1, 1].set(xlabel="r / R_tip", ylabel="Tp [N/m]", title="circumferential loading (per blade)")
     ax[0, 2].set(xlabel="r / R_tip", ylabel="cl", title="local lift coefficient")

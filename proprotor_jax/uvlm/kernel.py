@@ -73,6 +73,21 @@ class Segments(NamedTuple):
         return int(self.a.shape[0])
 
 
+def _pair_geometry(px, py, pz, seg):
+    """The per-pair vectors shared by :func:`_pairwise` and :func:`_pair_cotangents`:
+    r1 = p - a, r2 = p - b, c = r1 x r2, r0 = b - a, |r0|^2 and the floored 1/|r1|, 1/|r2|
+    (each component (T, M))."""
+    ax, ay, az, bx, by, bz, _, _ = seg
+    r1 = (px - ax, py - ay, pz - az)
+    r2 = (px - bx, py - by, pz - bz)
+    c = (r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2], r1[0] * r2[1] - r1[1] * r2[0])
+    r0 = (bx - ax, by - ay, bz - az)
+    r0sq = r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]
+    inv1 = jax.lax.rsqrt(r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2] + _LENGTH2_FLOOR)
+    inv2 = jax.lax.rsqrt(r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2] + _LENGTH2_FLOOR)
+    return r1, r2, c, r0, r0sq, inv1, inv2
+
+
 def _pairwise(px, py, pz, seg):
     """Summed induced velocity (T, 3) at targets given as columns px, py, pz (T, 1) from the
     segments given as rows (1, M) in ``seg`` = (ax, ay, az, bx, by, bz, gamma, core2).
@@ -80,16 +95,9 @@ def _pairwise(px, py, pz, seg):
     Written component-wise (structure of arrays): XLA on CPU vectorizes this 3-10x better
     than (T, M, 3) arrays with a minor axis of 3.
     """
-    ax, ay, az, bx, by, bz, gamma, core2 = seg
-    r1x, r1y, r1z = px - ax, py - ay, pz - az
-    r2x, r2y, r2z = px - bx, py - by, pz - bz
-    cx = r1y * r2z - r1z * r2y
-    cy = r1z * r2x - r1x * r2z
-    cz = r1x * r2y - r1y * r2x
-    r0x, r0y, r0z = bx - ax, by - ay, bz - az
-    r0sq = r0x * r0x + r0y * r0y + r0z * r0z
-    inv1 = jax.lax.rsqrt(r1x * r1x + r1y * r1y + r1z * r1z + _LENGTH2_FLOOR)
-    inv2 = jax.lax.rsqrt(r2x * r2x + r2y * r2y + r2z * r2z + _LENGTH2_FLOOR)
+    gamma, core2 = seg[6], seg[7]
+    (r1x, r1y, r1z), (r2x, r2y, r2z), (cx, cy, cz), (r0x, r0y, r0z), r0sq, inv1, inv2 = \
+        _pair_geometry(px, py, pz, seg)
     proj = (r0x * r1x + r0y * r1y + r0z * r1z) * inv1 - (r0x * r2x + r0y * r2y + r0z * r2z) * inv2
     coef = gamma * proj / (FOUR_PI * (cx * cx + cy * cy + cz * cz + core2 * r0sq + _DENOM_FLOOR))
     return jnp.stack([jnp.sum(coef * cx, 1), jnp.sum(coef * cy, 1), jnp.sum(coef * cz, 1)], -1)
@@ -98,16 +106,9 @@ def _pairwise(px, py, pz, seg):
 def _pair_cotangents(px, py, pz, seg, wx, wy, wz):
     """Per-pair cotangent terms of :func:`_pairwise` (11 arrays of shape (T, M)): target
     x, y, z; segment start x, y, z; end x, y, z; gamma; core2."""
-    ax, ay, az, bx, by, bz, gamma, core2 = seg
-    r1x, r1y, r1z = px - ax, py - ay, pz - az
-    r2x, r2y, r2z = px - bx, py - by, pz - bz
-    cx = r1y * r2z - r1z * r2y
-    cy = r1z * r2x - r1x * r2z
-    cz = r1x * r2y - r1y * r2x
-    r0x, r0y, r0z = bx - ax, by - ay, bz - az
-    r0sq = r0x * r0x + r0y * r0y + r0z * r0z
-    inv1 = jax.lax.rsqrt(r1x * r1x + r1y * r1y + r1z * r1z + _LENGTH2_FLOOR)
-    inv2 = jax.lax.rsqrt(r2x * r2x + r2y * r2y + r2z * r2z + _LENGTH2_FLOOR)
+    gamma, core2 = seg[6], seg[7]
+    (r1x, r1y, r1z), (r2x, r2y, r2z), (cx, cy, cz), (r0x, r0y, r0z), r0sq, inv1, inv2 = \
+        _pair_geometry(px, py, pz, seg)
     d1 = r0x * r1x + r0y * r1y + r0z * r1z
     d2 = r0x * r2x + r0y * r2y + r0z * r2z
     proj = d1 * inv1 - d2 * inv2
