@@ -88,6 +88,41 @@ def test_corrections_switch_and_act_as_documented():
     assert t2 < t1 and q2 > q0  # section drag lowers thrust, raises torque
 
 
+def _actuator_disk_efficiency(thrust, rotor, air):
+    """Froude's ideal propulsive efficiency 2 / (1 + sqrt(1 + T / (q A))), q = rho V^2 / 2: an
+    upper bound for any propeller in inviscid flow (momentum and energy in the far wake)."""
+    area = np.pi * float(rotor.tip_radius) ** 2
+    return 2.0 / (1.0 + np.sqrt(1.0 + 2.0 * thrust / (air.density * area * V**2)))
+
+
+@pytest.mark.parametrize("label", ["baseline", "wide_root"])
+def test_inviscid_rotor_efficiency_below_actuator_disk_limit(label):
+    """Energy conservation: the potential-flow lattice may not beat the actuator disk.
+
+    "wide_root" is a design the case-2 optimizer reached (5 in chord over the inner third, twist
+    falling from 65 deg to 6 deg within 0.2 R_tip, 8641 rpm). With Kutta-Joukowski forces on the
+    blades' chordwise legs this coarse lattice reported eta = 6.5 against an ideal 0.92 (and the
+    paper-size lattice 1.08 against 0.89, converged in mesh and wake length); the rotor strips
+    are now loaded by their spanwise legs (RotorGroup.chordwise_leg_forces)."""
+    air = pj.Atmosphere()
+    if label == "baseline":
+        design = pj.baseline_design()
+    else:
+        base = pj.baseline_design()
+        design = pj.Design(pj.rpm_to_omega(8641.0), np.array([5.0, 5.0, 1.02, 1.0, 1.0, 1.0]) * 0.0254,
+                           np.deg2rad([65.2, 5.9, 12.2, 9.5, 15.7, 5.0]), base.cp_radii)
+    rotor = pj.rotor_from_design(design, num_stations=12)
+    sim = eqx.filter_jit(pj.uvlm.simulate)(rotor=rotor, v_inf=V, omega=design.omega, air=air,
+                                           num_revolutions=2, steps_per_revolution=12, num_chord=4,
+                                           corrections=pj.uvlm.Corrections.none())
+    thrust, torque = float(sim.mean_thrust_last_revolution), float(sim.mean_torque_last_revolution)
+    assert thrust > 0 and torque > 0
+    eta = thrust * V / (torque * float(design.omega))
+    ideal = _actuator_disk_efficiency(thrust, rotor, air)
+    print(f"{label}: T {thrust:.2f} N, Q {torque:.4f} N m, eta {eta:.4f}, actuator disk {ideal:.4f}")
+    assert eta < ideal
+
+
 def test_rotor_with_wing_couples_both_ways():
     r = _rotor(6)
     rt = float(r.tip_radius)

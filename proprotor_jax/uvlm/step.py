@@ -11,8 +11,9 @@ One step at time t_n (Katz & Plotkin §13.9):
   2. right-hand side: kinematic + wake-induced normal velocity at the collocation points;
   3. solve for the bound ring strengths (constant blocks factored once outside the loop;
      rotor-wing coupling blocks per step by a Schur complement);
-  4. loads: Kutta-Joukowski on the bound segments (1/4-chord lines and chordwise legs; the
-     trailing-edge line is left out as in PteraSoftware) with the local total velocity, plus
+  4. loads: Kutta-Joukowski on the bound segments (1/4-chord lines, and for wings the chordwise
+     legs too: see ``RotorGroup.chordwise_leg_forces``; the trailing-edge line is left out as
+     in PteraSoftware) with the local total velocity, plus
      the unsteady term rho dGamma/dt A n; strip corrections (corrections.py);
   5. convect the wake nodes with the local velocity (free stream + everything induced;
      explicit Euler), push the wake back one row and shed the trailing-edge rings.
@@ -82,6 +83,15 @@ class RotorGroup(Group):
     """Rotor blades: ``ref`` is the lattice of each stored blade at t = 0."""
 
     kind = "rotor"
+    #: Rotor strips are loaded by their spanwise (1/4-chord) legs only, as in Katz & Plotkin's
+    #: steady ring lattice (dL = rho V x Gamma dl on the spanwise legs): on blades whose root
+    #: chord is comparable to the radius and whose twist falls by tens of degrees per strip,
+    #: the chordwise legs (the trailing vorticity bound on the blade, lying almost along the
+    #: axis there) pick up radial velocities through Kutta-Joukowski and give the lattice
+    #: efficiencies above the actuator-disk limit, converged in mesh and wake length
+    #: (experiments/results/case2/attempt2_8chordwise/STATUS.md). On the study's baseline the
+    #: legs carry 0.4 % of the thrust.
+    chordwise_leg_forces = False
 
     def __init__(self, ref_blade: SurfaceGeometry, num_blades, symmetric, omega, v_inf, strips,
                  coefficients, max_lift, start_azimuth=0.0):
@@ -119,6 +129,8 @@ class WingGroup(Group):
     """A wing, fixed in the rotor frame or plunging z(t) = h0 sin(w t) (positive up)."""
 
     kind = "wing"
+    #: Wings keep the forces on all bound legs, as PteraSoftware (the reference of the wing tests).
+    chordwise_leg_forces = True
 
     def __init__(self, ref_wing: SurfaceGeometry, v_inf, strips, coefficients, max_lift,
                  plunge=None):
@@ -321,10 +333,12 @@ def make_step(ctx: StepContext, capacities, num_initial=0):
             # wake row 0 (+Gamma_TE of the previous step), as PteraSoftware 5.1
             g_span = g_span.at[:, -1].add(gp[:, -1])
             f_s = air.density * g_span[..., None] * jnp.cross(kin_s + v_s, sv)
-            f_c = air.density * g_chord[..., None] * jnp.cross(kin_c + v_c, cv)
-            fc_col = f_c.sum(axis=1)  # (S, n+1, 3)
-            strip = f_s.sum(axis=1) + 0.5 * (fc_col[:, :-1] + fc_col[:, 1:])
-            strip = strip.at[:, 0].add(0.5 * fc_col[:, 0]).at[:, -1].add(0.5 * fc_col[:, -1])
+            strip = f_s.sum(axis=1)
+            if g.chordwise_leg_forces:
+                f_c = air.density * g_chord[..., None] * jnp.cross(kin_c + v_c, cv)
+                fc_col = f_c.sum(axis=1)  # (S, n+1, 3)
+                strip = strip + 0.5 * (fc_col[:, :-1] + fc_col[:, 1:])
+                strip = strip.at[:, 0].add(0.5 * fc_col[:, 0]).at[:, -1].add(0.5 * fc_col[:, -1])
             unsteady = air.density * ((gam - gp) / dt * geo.areas)[..., None] * geo.normals
             strip = strip + unsteady.sum(axis=1)
             span_dir = geo.ring_nodes[:, 0, 1:] - geo.ring_nodes[:, 0, :-1]
