@@ -1,0 +1,67 @@
+"""Every committed optimization result re-evaluates at its final design.
+
+For each experiments/results/<case>/result.json: rebuild the case's problem from its config,
+evaluate the committed final design, and check that
+
+- the model gives the committed efficiency, thrust and torque (and OASPL when reported);
+- the constraints hold (violation <= 1e-6, the issue's acceptance level) and the committed
+  active constraints are the ones active now;
+- the KKT measures, recomputed here from fresh gradients, meet the acceptance levels
+  (stationarity <= 1e-5 on the scaled problem), so "converged" is not just a flag in a file.
+
+BEMT results run in the default suite (about 10 s each); vortex-lattice results (one
+paper-size UVLM evaluation and its gradient each, about a minute) are marked slow.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+import proprotor_jax as pj
+from proprotor_jax.optimizers.common import kkt_at
+
+RESULTS = pathlib.Path(__file__).resolve().parents[1] / "experiments" / "results"
+STATIONARITY_ACCEPT = 1e-5
+FEASIBILITY_ACCEPT = 1e-6
+
+
+def _committed():
+    params = []
+    for path in sorted(RESULTS.glob("*/result.json")):
+        result = json.loads(path.read_text())
+        marks = [pytest.mark.slow] if result["model"] != "bemt" else []
+        params.append(pytest.param(path, id=path.parent.name, marks=marks))
+    return params
+
+
+def test_results_exist():
+    # the BEMT case at least is committed; an empty parametrization would pass silently
+    assert (RESULTS / "case1" / "result.json").is_file()
+
+
+@pytest.mark.parametrize("path", _committed())
+def test_committed_result_reevaluates(path):
+    result = json.loads(path.read_text())
+    config = result["case"].removesuffix("_auglag")
+    prob = pj.DesignProblem.from_case(config)
+    assert result["success"], result["message"]
+    x = np.asarray(result["x"], dtype=float)
+    final = result["final"]
+    now = prob.evaluate(x)
+    for key in ("efficiency", "thrust", "torque"):
+        assert now[key] == pytest.approx(final[key], rel=1e-8, abs=1e-10), key
+    if final.get("oaspl") is not None and now.get("oaspl") is not None:
+        assert now["oaspl"] == pytest.approx(final["oaspl"], abs=1e-6)
+    assert prob.thrust_target == pytest.approx(result["thrust_target"], rel=1e-10)
+
+    _, g, kkt = kkt_at(prob, x)
+    print(f"{path.parent.name}: eta {now['efficiency']:.6f}, T {now['thrust']:.4f} N, "
+          f"stationarity {kkt['stationarity']:.2e}, feasibility {kkt['feasibility']:.2e}, "
+          f"active {kkt['active_constraints']}")
+    assert kkt["feasibility"] <= FEASIBILITY_ACCEPT
+    assert kkt["stationarity"] <= STATIONARITY_ACCEPT
+    assert sorted(kkt["active_constraints"]) == sorted(result["active_constraints"])
