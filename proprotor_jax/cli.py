@@ -1,4 +1,5 @@
-"""Command line: ``proprotor-jax optimize CONFIG --out DIR`` and ``proprotor-jax evaluate CONFIG``."""
+"""Command line: ``proprotor-jax optimize CONFIG --out DIR``, ``proprotor-jax evaluate CONFIG``
+and ``proprotor-jax figures RESULTS_DIR`` (redraw a finished run's figures)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,6 @@ import time
 def _optimize(args) -> int:
     from .io import build_result_record, write_result
     from .optimizers import optimize
-    from .plotting.design import plot_convergence, plot_design_comparison
     from .problem import DesignProblem
 
     t0 = time.perf_counter()
@@ -29,11 +29,7 @@ def _optimize(args) -> int:
     record = build_result_record(prob, res)
     record["total_wall_time_s"] = time.perf_counter() - t0
     write_result(out / "result.json", record)
-    plot_design_comparison(prob, prob.initial_point(), res.x, out / "design.png",
-                           title=f"{s.name} ({s.model}, {res.method}): eta {record['initial']['efficiency']:.4f}"
-                                 f" -> {record['final']['efficiency']:.4f}")
-    plot_convergence(res.history, prob.thrust_target, out / "convergence.png", title=f"{s.name} convergence",
-                     constraint_names=prob.constraint_names)
+    _write_figures(prob, res.x, res.history, record, res.method, out)
     k = res.kkt
     print(json.dumps({
         "case": s.name, "success": res.success, "iterations": res.iterations,
@@ -44,6 +40,35 @@ def _optimize(args) -> int:
         "figures": [str(out / "design.png"), str(out / "convergence.png")],
     }, indent=2))
     return 0 if res.success else 1
+
+
+def _write_figures(prob, x, history, record, method, out: pathlib.Path):
+    from .plotting.design import plot_convergence, plot_design_comparison
+
+    s = prob.settings
+    plot_design_comparison(prob, prob.initial_point(), x, out / "design.png",
+                           title=f"{s.name} ({s.model}, {method}): eta {record['initial']['efficiency']:.4f}"
+                                 f" -> {record['final']['efficiency']:.4f}")
+    plot_convergence(history, prob.thrust_target, out / "convergence.png", title=f"{s.name} convergence",
+                     constraint_names=prob.constraint_names)
+
+
+def _figures(args) -> int:
+    """Redraw design.png and convergence.png of a finished run from its result.json and
+    history.jsonl (after a change to the figures, without rerunning the optimization)."""
+    from .optimizers.history import read_history
+    from .problem import DesignProblem
+
+    out = pathlib.Path(args.folder)
+    path = out / "result.json"
+    if not path.is_file():
+        raise ValueError(f"folder: no result.json in {str(out)!r}")
+    record = json.loads(path.read_text())
+    prob = DesignProblem.from_case(record["case"].removesuffix("_auglag"))
+    history = read_history(out / "history.jsonl") if (out / "history.jsonl").is_file() else []
+    _write_figures(prob, record["x"], history, record, record["method"], out)
+    print(json.dumps({"figures": [str(out / "design.png"), str(out / "convergence.png")]}))
+    return 0
 
 
 def _spectrum_figure(prob, x, path) -> str:
@@ -99,6 +124,9 @@ def main(argv=None) -> int:
     e.add_argument("--x", default=None, help="scaled design vector as a JSON list (default: initial point)")
     e.add_argument("--figure", default=None, help="write the microphone spectrum figure to this PNG")
     e.set_defaults(func=_evaluate)
+    f = sub.add_parser("figures", help="redraw the figures of a finished run (result.json + history.jsonl)")
+    f.add_argument("folder", help="a results folder such as experiments/results/case1")
+    f.set_defaults(func=_figures)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

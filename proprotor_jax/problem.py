@@ -125,6 +125,8 @@ def aerodynamics_and_noise(design: Design, settings: CaseSettings, with_oaspl: b
             out["wing_lift_coefficient"] = sim.wing_lift_coefficient
             # strip lift coefficient, last-revolution mean over time and the stored blades
             out["cl"] = jnp.mean(sim.rotor_cl[last], axis=(0, 1))
+            out["cd"] = jnp.mean(sim.rotor_cd[last], axis=(0, 1))
+            out["alpha"] = jnp.mean(sim.rotor_alpha[last], axis=(0, 1))
     if with_oaspl and acoustics_available():
         if settings.model == "bemt":
             oaspl = _acoustics.rotor_oaspl(rotor, loads["Np"], loads["Tp"], omega, v_inf, settings.observer,

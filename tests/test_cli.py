@@ -25,6 +25,13 @@ def test_optimize_case1_writes_results(case1_problem, tmp_path, capsys):
     assert len(lines) == record["iterations"]
     summary = json.loads(capsys.readouterr().out)
     assert summary["success"] is True
+    # figures can be redrawn from the files alone
+    for name in ("design.png", "convergence.png"):
+        (out / name).unlink()
+    assert main(["figures", str(out)]) == 0
+    assert (out / "design.png").stat().st_size > 10_000 and (out / "convergence.png").stat().st_size > 10_000
+    assert main(["figures", str(tmp_path / "missing")]) == 2
+    assert "folder" in capsys.readouterr().err
 
 
 def test_evaluate_prints_json_with_oaspl(case1_problem, tmp_path, capsys):

@@ -1,6 +1,7 @@
-"""Figures of a design optimization in the style of the reference study's Fig. 3:
-chord and twist before/after (splines and control points), and the convergence history of
-rpm, thrust minus target, efficiency (plus OASPL and curvature KS where constrained).
+"""Figures of a design optimization in the style of the reference study's Figs. 3-8:
+chord and twist before/after (splines and control points), loading, local cl, cd and angle
+of attack, and the convergence history of rpm, thrust minus target, efficiency (plus OASPL
+and curvature KS where constrained).
 """
 
 from __future__ import annotations
@@ -17,11 +18,17 @@ INCH = 0.0254
 
 
 def plot_design_comparison(prob, x_initial, x_final, path, title=""):
-    """Chord [in] and twist [deg] vs r/R_tip: initial and final splines with control points,
-    plus the spanwise normal and tangential loading of both designs."""
+    """The study's Figs. 3-7 for one case, initial (dashed) against optimized (solid):
+
+    chord [in] and twist [deg] vs r/R_tip (splines and control points); normal and
+    circumferential loading per blade [N/m]; local cl and cd; local angle of attack [deg]
+    (BEMT: the converged inflow; UVLM: last-revolution means, alpha = cl_inc / (2 pi)); and a
+    panel with rpm, efficiency, thrust, torque and OASPL of both designs.
+    """
     di, df = prob.details(x_initial), prob.details(x_final)
+    ei, ef = prob.evaluate(x_initial), prob.evaluate(x_final)
     des_i, des_f = prob.design_from_x(x_initial), prob.design_from_x(x_final)
-    fig, ax = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
+    fig, ax = plt.subplots(4, 2, figsize=(10, 12.5), constrained_layout=True)
     r_fine = np.linspace(float(des_i.cp_radii[0]), float(des_i.cp_radii[-1]), 200)
     from ..spline import pchip
 
@@ -33,8 +40,14 @@ def plot_design_comparison(prob, x_initial, x_final, path, title=""):
         ax[0, 1].plot(r_fine / TIP_RADIUS, np.rad2deg(np.asarray(pchip(des.cp_radii, des.twist_cp, r_fine))), style,
                       label=label)
         ax[0, 1].plot(cp_r, np.rad2deg(np.asarray(des.twist_cp)), "o", color=ax[0, 1].lines[-1].get_color())
-        ax[1, 0].plot(d["radii"] / TIP_RADIUS, d["Np"], style, label=label)
-        ax[1, 1].plot(d["radii"] / TIP_RADIUS, d["Tp"], style, label=label)
+        rr = d["radii"] / TIP_RADIUS
+        ax[1, 0].plot(rr, d["Np"], style, label=label)
+        ax[1, 1].plot(rr, d["Tp"], style, label=label)
+        for a, key in ((ax[2, 0], "cl"), (ax[2, 1], "cd")):
+            if key in d:
+                a.plot(rr, d[key], style, label=label)
+        if "alpha" in d:
+            ax[3, 0].plot(rr, np.rad2deg(d["alpha"]), style, label=label)
     lo, hi = prob.settings.chord_bounds
     for b in (lo, hi):
         ax[0, 0].axhline(b / INCH, color="0.7", lw=0.8, ls=":")
@@ -42,9 +55,26 @@ def plot_design_comparison(prob, x_initial, x_final, path, title=""):
     ax[0, 1].set(xlabel="r / R_tip", ylabel="twist [deg]", title="twist")
     ax[1, 0].set(xlabel="r / R_tip", ylabel="Np [N/m]", title="normal loading (per blade)")
     ax[1, 1].set(xlabel="r / R_tip", ylabel="Tp [N/m]", title="circumferential loading (per blade)")
-    for a in ax.flat:
+    ax[2, 0].set(xlabel="r / R_tip", ylabel="cl", title="local lift coefficient")
+    ax[2, 1].set(xlabel="r / R_tip", ylabel="cd", title="local drag coefficient (polar)")
+    ax[3, 0].set(xlabel="r / R_tip", ylabel="alpha [deg]", title="local angle of attack")
+    for a in ax.flat[:7]:
         a.grid(alpha=0.3)
-        a.legend(fontsize=8)
+        if a.lines:
+            a.legend(fontsize=8)
+
+    def fmt(v, spec):
+        return "-" if v is None else format(v, spec)
+
+    rows = [("rpm", "rpm", ".0f"), ("efficiency", "efficiency", ".4f"), ("thrust [N]", "thrust", ".3f"),
+            ("torque [N m]", "torque", ".4f"), ("OASPL [dB]", "oaspl", ".2f")]
+    summary = ax[3, 1]
+    summary.axis("off")
+    table = summary.table(cellText=[[name, fmt(ei[key], spec), fmt(ef[key], spec)] for name, key, spec in rows],
+                          colLabels=["", "initial", "optimized"], loc="center", cellLoc="center")
+    table.scale(1.0, 1.6)
+    summary.set_title(f"{prob.settings.name}: {prob.settings.model.upper()}, "
+                      f"constraints {', '.join(prob.constraint_names)}", fontsize=9)
     if title:
         fig.suptitle(title)
     fig.savefig(path, dpi=130)

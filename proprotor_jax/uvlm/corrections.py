@@ -76,7 +76,8 @@ def apply_strip_corrections(corrections: Corrections, f_inviscid, gamma_strip, v
         coefficients: (alpha, re) -> (cl, cd), arrays shaped like ``gamma_strip``.
         max_lift: re -> cl_max, shaped like ``gamma_strip``.
 
-    Returns (force, info) with info = dict(cl, cd, mach, stall_factor) per strip.
+    Returns (force, info) with info = dict(cl, cd, alpha (the effective angle of attack
+    cl_inc / (2 pi) [rad]), mach, stall_factor) per strip.
     """
     w0_vec = _normal_to(v_kinematic, span_dir)
     w0 = jnp.linalg.norm(w0_vec, axis=-1)
@@ -94,12 +95,12 @@ def apply_strip_corrections(corrections: Corrections, f_inviscid, gamma_strip, v
         stall_factor = smootherstep_down(ratio, corrections.stall_onset, corrections.stall_end)
         force = force * stall_factor[..., None]
     cd = jnp.zeros_like(cl)
+    alpha_eff = cl_inc / (2.0 * jnp.pi)
     if corrections.viscous:
-        alpha_eff = cl_inc / (2.0 * jnp.pi)
         _, cd = coefficients(alpha_eff, reynolds)
         drag = 0.5 * air.density * weff * chord * cd * width  # |D| / W
         force = force + drag[..., None] * weff_vec
-    return force, dict(cl=cl, cd=cd, mach=mach, stall_factor=stall_factor)
+    return force, dict(cl=cl, cd=cd, alpha=alpha_eff, mach=mach, stall_factor=stall_factor)
 
 
 __all__ = ["Corrections", "apply_strip_corrections", "smootherstep_down"]

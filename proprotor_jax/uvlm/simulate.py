@@ -70,6 +70,10 @@ class UVLMResult(eqx.Module):
         Np, Tp: (N, B, n) per unit span, per blade, on the blade [N/m]; blade k at azimuth
             Omega t + 2 pi k / B from +y in the sense of rotation.
         rotor_cl: (N, S, n) strip lift coefficient of the stored blades (S = 1 when symmetric).
+        rotor_cd: (N, S, n) strip section drag coefficient from the polar (zeros without the
+            viscous correction).
+        rotor_alpha: (N, S, n) strip effective angle of attack [rad], cl_inc / (2 pi) (the
+            thin-airfoil inversion the viscous correction uses).
         wing_lift_coefficient, wing_drag_coefficient: (N,) L/(q S) with L along +z and D along
             +x, q = rho V^2 / 2, S the planform area. Zeros without a wing.
         wing_strip_force: (N, n_w, 3) [N] corrected strip forces on the wing.
@@ -84,6 +88,8 @@ class UVLMResult(eqx.Module):
     Np: jnp.ndarray
     Tp: jnp.ndarray
     rotor_cl: jnp.ndarray
+    rotor_cd: jnp.ndarray
+    rotor_alpha: jnp.ndarray
     wing_lift_coefficient: jnp.ndarray
     wing_drag_coefficient: jnp.ndarray
     wing_strip_force: jnp.ndarray
@@ -490,10 +496,11 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
     zeros = jnp.zeros(n)
     if rotor is not None:
         thrust, torque, Np, Tp, rcl = out["thrust"], out["torque"], out["Np"], out["Tp"], out["rotor_cl"]
+        rcd, ralpha = out["rotor_cd"], out["rotor_alpha"]
         num_blades = rotor.num_blades
     else:
         thrust, torque = zeros, zeros
-        Np = Tp = rcl = jnp.zeros((n, 0, 0))
+        Np = Tp = rcl = rcd = ralpha = jnp.zeros((n, 0, 0))
         num_blades = 0
     if wing is not None:
         q_s = 0.5 * air.density * v_inf**2 * wing.planform_area()
@@ -504,6 +511,7 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         cl_w = cd_w = zeros
         wsf = jnp.zeros((n, 0, 3))
     return UVLMResult(time=time, thrust=thrust, torque=torque, Np=Np, Tp=Tp, rotor_cl=rcl,
+                      rotor_cd=rcd, rotor_alpha=ralpha,
                       wing_lift_coefficient=cl_w, wing_drag_coefficient=cd_w, wing_strip_force=wsf,
                       omega=jnp.asarray(omega if omega is not None else 0.0, dtype=jnp.float64),
                       v_inf=v_inf, snapshots=tuple(snapshots),

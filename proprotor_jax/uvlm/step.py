@@ -361,7 +361,7 @@ def make_step(ctx: StepContext, capacities, num_initial=0):
                 out["Np"], out["Tp"] = np_, tp_
                 out["thrust"] = jnp.sum(np_ * g.widths)
                 out["torque"] = jnp.sum(tp_ * g.radii * g.widths)
-                out["rotor_cl"] = info["cl"]
+                out["rotor_cl"], out["rotor_cd"], out["rotor_alpha"] = info["cl"], info["cd"], info["alpha"]
             else:
                 out["wing_force"] = force.sum(axis=(0, 1))
                 out["wing_strip_force"] = force[0]
