@@ -4,7 +4,8 @@ Prints a Markdown table, per case: rpm, efficiency, thrust and OASPL before -> a
 constraints, the KKT measures (stationarity of the scaled problem, feasibility), iterations,
 function / gradient evaluations, optimizer wall time, and what the reference study reported
 (problem.md gives no tables, only qualitative results). Cases without a committed result are
-listed as "not run".
+listed as "not run"; a case with a history but no result yet shows its first .. latest iterate
+as "unfinished".
 
     python experiments/results_table.py            # print the table
     python experiments/results_table.py --write    # also replace the table in README.md
@@ -22,12 +23,13 @@ import pathlib
 EXPERIMENTS = pathlib.Path(__file__).resolve().parent
 README = EXPERIMENTS.parent / "README.md"
 START, END = "<!-- results-table:start -->", "<!-- results-table:end -->"
-CASES = ("case1", "case1_noise", "case2", "case3", "case4", "case5", "case6")
+CASES = ("case1", "case1_noise", "case2", "case2_auglag", "case3", "case4", "case5", "case6")
 # what the study reported (../shared/docs/problem.md, "What the reference study reported")
 STUDY = {
     "case1": "rpm lowered, twist up ~uniformly, chord at its lower bound at hub and tip; ~350 SNOPT iterations",
     "case1_noise": "(not in the study: case 1 with the -4 dB OASPL limit)",
     "case2": "rpm ~5000, twist up, non-smooth chord/twist with a dip; not optimal after 1000 iterations",
+    "case2_auglag": "(not in the study: case 2 with the augmented Lagrangian, side by side)",
     "case3": "same UVLM-preferred design as case 2 (rpm ~4100)",
     "case4": "concavity constraints active, wiggles removed",
     "case5": "rpm fell less than expected (blamed on FD gradients)",
@@ -45,7 +47,18 @@ def _arrow(result, key, fmt):
 def row(case: str) -> str:
     path = EXPERIMENTS / "results" / case / "result.json"
     if not path.is_file():
-        return f"| {case} | not run | | | | | | | | | | {STUDY[case]} |"
+        history = path.parent / "history.jsonl"
+        lines = history.read_text().splitlines() if history.is_file() else []
+        if not lines:
+            return f"| {case} | not run | | | | | | | | | | {STUDY[case]} |"
+        first, last = json.loads(lines[0]), json.loads(lines[-1])
+        # an unfinished run (history only): its latest iterate, never called converged
+        return (f"| {case} | unfinished (history only) | {first['rpm']:.0f} .. {last['rpm']:.0f} | "
+                f"{first['efficiency']:.4f} .. {last['efficiency']:.4f} | {last['thrust']:.2f} | "
+                f"{'-' if last.get('oaspl') is None else format(last['oaspl'], '.2f')} | - | "
+                f"{last['stationarity']:.1e} / {last['feasibility']:.1e} | {last['iteration']} | "
+                f"{last['function_evaluations']} / {last['gradient_evaluations']} | "
+                f"{last['wall_time_s']:.0f} s | {STUDY[case]} |")
     r = json.loads(path.read_text())
     kkt = r["kkt"]
     bounds = kkt.get("active_bounds", {})
