@@ -89,7 +89,7 @@ class RotorGroup(Group):
     #: the chordwise legs (the trailing vorticity bound on the blade, lying almost along the
     #: axis there) pick up radial velocities through Kutta-Joukowski and give the lattice
     #: efficiencies above the actuator-disk limit, converged in mesh and wake length
-    #: (experiments/results/case2/attempt2_8chordwise/STATUS.md). On the study's baseline the
+    #: (experiments/results/case2/STATUS.md, "Diagnosis"). On the study's baseline the
     #: legs carry 0.4 % of the thrust.
     chordwise_leg_forces = False
 
