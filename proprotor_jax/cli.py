@@ -64,7 +64,7 @@ def _figures(args) -> int:
     if not path.is_file():
         raise ValueError(f"folder: no result.json in {str(out)!r}")
     record = json.loads(path.read_text())
-    prob = DesignProblem.from_case(record["case"].removesuffix("_auglag"))
+    prob = DesignProblem.from_case(record["case"])
     history = read_history(out / "history.jsonl") if (out / "history.jsonl").is_file() else []
     _write_figures(prob, record["x"], history, record, record["method"], out)
     print(json.dumps({"figures": [str(out / "design.png"), str(out / "convergence.png")]}))

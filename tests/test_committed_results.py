@@ -46,8 +46,8 @@ def test_results_exist():
 @pytest.mark.parametrize("path", _committed())
 def test_committed_result_reevaluates(path):
     result = json.loads(path.read_text())
-    config = result["case"].removesuffix("_auglag")
-    prob = pj.DesignProblem.from_case(config)
+    # "case" is the config's name (an auglag run of case 2 records "case2")
+    prob = pj.DesignProblem.from_case(result["case"])
     assert result["success"], result["message"]
     x = np.asarray(result["x"], dtype=float)
     final = result["final"]
