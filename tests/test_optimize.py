@@ -89,3 +89,26 @@ def test_resume_after_a_kill_gives_the_same_result(case1_runs, tmp_path):
     assert abs(e_full - e_res) < 1e-8
     np.testing.assert_allclose(resumed.x, res.x, atol=1e-4)
     assert read_history(path)[keep]["iteration"] == keep + 1
+
+
+def test_resume_during_a_tie_restart_keeps_the_earlier_kkt_point(case1_runs, tmp_path):
+    """A run stopped after reaching a KKT point, while its tie restart was still going: the
+    resumed pass (here cut short by maxiter, so unconverged) must not replace that point,
+    and the point is re-verified with fresh gradients."""
+    prob, res, _, out = case1_runs
+    records = read_history(out / "slsqp.jsonl")
+    kkt_rows = [i for i, r in enumerate(records) if r["stationarity"] <= 1e-6 and r["feasibility"] <= 1e-8]
+    assert kkt_rows, "the case-1 history has no record meeting the KKT tolerances"
+    head = records[: kkt_rows[0] + 1]
+    # the restart's first iterate: a point away from the optimum (the initial design)
+    restart = dict(records[0], iteration=head[-1]["iteration"] + 1)
+    path = tmp_path / "stopped_in_restart.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in head + [restart]))
+    resumed = pj.optimize(prob, method="slsqp", history_path=path, resume=True, progress=False, maxiter=2)
+    assert resumed.success and "kept the KKT point of iteration" in resumed.message
+    np.testing.assert_allclose(resumed.x, head[-1]["x"], atol=0)
+    assert resumed.kkt["stationarity"] <= 1e-6
+    # without an earlier KKT record the same cut-short resume reports failure
+    path.write_text(json.dumps(restart) + "\n")
+    plain = pj.optimize(prob, method="slsqp", history_path=path, resume=True, progress=False, maxiter=2)
+    assert not plain.success

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pathlib
 
+import numpy as np
+
 from .auglag import run_auglag
 from .history import HistoryWriter, read_history
 from .kkt import kkt_measures
@@ -21,7 +23,9 @@ def optimize(prob, method: str = "slsqp", x0=None, history_path=None, resume: bo
         x0: starting point (scaled); default ``prob.initial_point()``.
         history_path: JSON-lines file written one record per iteration (None: kept in memory).
         resume: continue from the last record of ``history_path`` (same result as an
-            uninterrupted run, to the optimizer's tolerance).
+            uninterrupted run, to the optimizer's tolerance). SLSQP: when an earlier record
+            already met the KKT tolerances (the run was stopped in its tie restart), the
+            best such record is the incumbent and is kept unless the resumed pass beats it.
         progress: print one line per iteration on stderr.
         options: passed to the optimizer (maxiter, stationarity_tol, feasibility_tol, ...).
     Returns:
@@ -37,8 +41,11 @@ def optimize(prob, method: str = "slsqp", x0=None, history_path=None, resume: bo
     t_offset = float(last["wall_time_s"]) if last else 0.0
     if method == "slsqp":
         opts = {k: options[k] for k in ("maxiter", "ftol", "stationarity_tol", "feasibility_tol") if k in options}
+        incumbent = _best_kkt_record(writer.records[:-1], opts.get("stationarity_tol", 1e-6),
+                                     opts.get("feasibility_tol", 1e-8)) if last is not None else None
         return run_slsqp(prob, x_start, history=writer, progress=progress,
-                         iteration_offset=int(last["iteration"]) if last else 0, t_offset=t_offset, **opts)
+                         iteration_offset=int(last["iteration"]) if last else 0, t_offset=t_offset,
+                         incumbent=incumbent, **opts)
     opts = {k: options[k] for k in ("max_outer", "max_inner", "stationarity_tol", "feasibility_tol", "rho0")
             if k in options}
     state = {"lam": last["lam"], "rho": last["rho"], "outer": last["outer"]} if last and "lam" in last else None
@@ -46,6 +53,23 @@ def optimize(prob, method: str = "slsqp", x0=None, history_path=None, resume: bo
         # the record stores the multipliers used for that outer iteration; redo the update
         state = dict(state, outer=state["outer"] - 1)
     return run_auglag(prob, x_start, history=writer, progress=progress, state=state, t_offset=t_offset, **opts)
+
+
+def _best_kkt_record(records, stationarity_tol, feasibility_tol):
+    """The record of lowest objective among those meeting both KKT tolerances, or None.
+
+    Objectives within 1e-10 of the lowest count as equal; of those, the one with the
+    smallest stationarity wins (consecutive iterates at a converged point differ by round-off).
+
+    The last record is excluded by the caller: if the run stopped right at its KKT point,
+    the resumed pass starts there and still does its own tie restart.
+    """
+    ok = [r for r in records if r.get("stationarity", np.inf) <= stationarity_tol
+          and r.get("feasibility", np.inf) <= feasibility_tol]
+    if not ok:
+        return None
+    best = min(r["objective"] for r in ok)
+    return min((r for r in ok if r["objective"] <= best + 1e-10), key=lambda r: r["stationarity"])
 
 
 __all__ = ["optimize", "OptimizationResult", "HistoryWriter", "read_history", "kkt_measures"]

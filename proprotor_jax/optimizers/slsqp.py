@@ -13,11 +13,15 @@ from .ties import separate_ties
 
 
 def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
-              history=None, progress=True, iteration_offset=0, t_offset=0.0):
+              history=None, progress=True, iteration_offset=0, t_offset=0.0, incumbent=None):
     """Minimize with scipy's SLSQP.
 
     ``history`` is a HistoryWriter (or None); each SLSQP iteration appends a record.
     ``iteration_offset``/``t_offset`` continue counts of a resumed run.
+    ``incumbent``: a history record that already met the KKT tolerances (a resumed run that
+    was stopped during its tie restart). The resumed pass then plays the part of that restart:
+    no further restart is spawned, and the incumbent is returned unless the pass ends feasible,
+    converged and better.
     """
     t0 = time.perf_counter() - t_offset
     eq = [i for i, k in enumerate(prob.constraint_kinds) if k == "eq"]
@@ -54,7 +58,7 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     # PCHIP's limiter is not differentiable where neighbouring control points tie (e.g. two
     # chord points both at the lower bound), and SLSQP can stop there on the derivative of the
     # wrong side. Restart from the tie pulled apart; keep the restart only if it is better.
-    for _ in range(3):
+    for _ in range(0 if incumbent is not None else 3):
         nudged = _separate_ties(prob, np.clip(res.x, lower, upper))
         if nudged is None:
             break
@@ -67,10 +71,18 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
             break
         res = retry
     x = np.clip(res.x, lower, upper)
-    _, _, k = kkt_at(prob, x)
+    f, _, k = kkt_at(prob, x)
     ok = bool(res.success) and k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
+    optimizer_ok, message = bool(res.success), str(res.message)
+    if incumbent is not None and not (ok and f < float(incumbent["objective"]) - 1e-12):
+        x = prob._check_x(incumbent["x"])
+        f, _, k = kkt_at(prob, x)  # re-verified with fresh gradients, not copied from the record
+        ok = k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
+        optimizer_ok = True
+        message = (f"kept the KKT point of iteration {incumbent['iteration']} from the history: the "
+                   f"resumed pass ended {'worse' if res.success else 'unconverged'} ({res.message})")
     return OptimizationResult(
-        x=x, success=ok, optimizer_success=bool(res.success), message=str(res.message), kkt=k,
+        x=x, success=ok, optimizer_success=optimizer_ok, message=message, kkt=k,
         iterations=nit + iteration_offset, function_evaluations=int(prob.num_evaluations),
         gradient_evaluations=int(prob.num_gradient_evaluations), wall_time_s=time.perf_counter() - t0,
         history=list(history.records) if history is not None else [], method="slsqp",
