@@ -15,6 +15,8 @@ def _optimize(args) -> int:
     from .optimizers import optimize
     from .problem import DesignProblem
 
+    if args.maxiter is not None and args.maxiter < 1:
+        raise ValueError(f"--maxiter must be >= 1, got {args.maxiter}")
     t0 = time.perf_counter()
     prob = DesignProblem.from_case(args.config, **({"method": args.method} if args.method else {}))
     s = prob.settings
@@ -23,8 +25,9 @@ def _optimize(args) -> int:
     print(f"{s.name}: model={s.model}, constraints={list(prob.constraint_names)}, "
           f"thrust target {prob.thrust_target:.6f} N (set-up incl. compilation {time.perf_counter() - t0:.1f} s)",
           file=sys.stderr)
+    maxiter = s.maxiter if args.maxiter is None else args.maxiter
     res = optimize(prob, method=s.method, history_path=out / "history.jsonl", resume=args.resume,
-                   progress=not args.quiet, maxiter=s.maxiter, stationarity_tol=s.stationarity_tol,
+                   progress=not args.quiet, maxiter=maxiter, stationarity_tol=s.stationarity_tol,
                    feasibility_tol=s.feasibility_tol)
     record = build_result_record(prob, res)
     record["total_wall_time_s"] = time.perf_counter() - t0
@@ -118,6 +121,9 @@ def main(argv=None) -> int:
     p.add_argument("--method", choices=("slsqp", "auglag"), default=None, help="override the config's method")
     p.add_argument("--resume", action="store_true", help="continue from the last record of history.jsonl")
     p.add_argument("--quiet", action="store_true", help="no per-iteration progress lines")
+    p.add_argument("--maxiter", type=int, default=None,
+                   help="override the config's iteration limit (per SLSQP pass; e.g. to close a "
+                        "resumed tie restart that keeps the history's KKT point)")
     p.set_defaults(func=_optimize)
     e = sub.add_parser("evaluate", help="analyse the initial design (or --x) of a config, print JSON")
     e.add_argument("config")

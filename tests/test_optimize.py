@@ -88,7 +88,21 @@ def test_resume_after_a_kill_gives_the_same_result(case1_runs, tmp_path):
     assert resumed.success
     assert abs(e_full - e_res) < 1e-8
     np.testing.assert_allclose(resumed.x, res.x, atol=1e-4)
-    assert read_history(path)[keep]["iteration"] == keep + 1
+    after = read_history(path)
+    assert after[keep]["iteration"] == keep + 1
+    # evaluation counts continue those of the killed run instead of restarting
+    assert after[keep]["function_evaluations"] > after[keep - 1]["function_evaluations"]
+    assert resumed.function_evaluations >= after[-1]["function_evaluations"]
+
+
+def test_evaluation_counts_of_a_history_written_by_several_processes():
+    """Older histories restart their counts in each resumed process; newer ones are cumulative."""
+    from proprotor_jax.optimizers.common import evaluations_before
+    per_process = [{"function_evaluations": n} for n in (2, 5, 9, 3, 4, 1)]  # 9 + 4 + 1
+    assert evaluations_before(per_process) == 14
+    mixed = per_process + [{"function_evaluations": 17, "cumulative_counts": True}]
+    assert evaluations_before(mixed) == 17
+    assert evaluations_before([]) == 0
 
 
 def test_resume_during_a_tie_restart_keeps_the_earlier_kkt_point(case1_runs, tmp_path):

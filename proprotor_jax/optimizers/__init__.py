@@ -7,6 +7,7 @@ import pathlib
 import numpy as np
 
 from .auglag import run_auglag
+from .common import evaluations_before
 from .history import HistoryWriter, read_history
 from .kkt import kkt_measures
 from .result import OptimizationResult
@@ -39,20 +40,22 @@ def optimize(prob, method: str = "slsqp", x0=None, history_path=None, resume: bo
     if last is not None:
         x_start = prob._check_x(last["x"])
     t_offset = float(last["wall_time_s"]) if last else 0.0
+    evaluations_offset = evaluations_before(writer.records) if last else 0
     if method == "slsqp":
         opts = {k: options[k] for k in ("maxiter", "ftol", "stationarity_tol", "feasibility_tol") if k in options}
         incumbent = _best_kkt_record(writer.records[:-1], opts.get("stationarity_tol", 1e-6),
                                      opts.get("feasibility_tol", 1e-8)) if last is not None else None
         return run_slsqp(prob, x_start, history=writer, progress=progress,
                          iteration_offset=int(last["iteration"]) if last else 0, t_offset=t_offset,
-                         incumbent=incumbent, **opts)
+                         incumbent=incumbent, evaluations_offset=evaluations_offset, **opts)
     opts = {k: options[k] for k in ("max_outer", "max_inner", "stationarity_tol", "feasibility_tol", "rho0")
             if k in options}
     state = {"lam": last["lam"], "rho": last["rho"], "outer": last["outer"]} if last and "lam" in last else None
     if state is not None:
         # the record stores the multipliers used for that outer iteration; redo the update
         state = dict(state, outer=state["outer"] - 1)
-    return run_auglag(prob, x_start, history=writer, progress=progress, state=state, t_offset=t_offset, **opts)
+    return run_auglag(prob, x_start, history=writer, progress=progress, state=state, t_offset=t_offset,
+                      evaluations_offset=evaluations_offset, **opts)
 
 
 def _best_kkt_record(records, stationarity_tol, feasibility_tol):

@@ -85,9 +85,11 @@ def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, coun
 
 
 def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, feasibility_tol=1e-8,
-               rho0=10.0, history=None, progress=True, state=None, t_offset=0.0):
+               rho0=10.0, history=None, progress=True, state=None, t_offset=0.0,
+               evaluations_offset=0):
     """Minimize with the augmented Lagrangian. ``state`` resumes (lam, rho, outer iteration)."""
     t0 = time.perf_counter() - t_offset
+    offset = int(evaluations_offset) - int(prob.num_evaluations)  # counts of this run only
     is_eq = np.asarray([k == "eq" for k in prob.constraint_kinds])
     lower, upper = prob.bounds
     m = len(prob.constraint_names)
@@ -107,7 +109,8 @@ def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, 
         _, g, k = kkt_at(prob, x)
         g = np.asarray(g)
         violation = max(np.max(np.abs(g[is_eq]), initial=0.0), np.max(np.maximum(g[~is_eq], 0.0), initial=0.0))
-        rec = make_record(prob, outer + 1, x, t0, extra={"lam": lam.tolist(), "rho": float(rho),
+        rec = make_record(prob, outer + 1, x, t0, evaluation_offset=offset,
+                          extra={"lam": lam.tolist(), "rho": float(rho),
                                                          "outer": outer + 1, "inner_iterations": counts["inner"]})
         if history is not None:
             history.append(rec)
@@ -124,7 +127,7 @@ def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, 
     ok = k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
     return OptimizationResult(
         x=x, success=bool(ok), optimizer_success=converged, message=message, kkt=k,
-        iterations=outer + 1, function_evaluations=int(prob.num_evaluations),
-        gradient_evaluations=int(prob.num_gradient_evaluations), wall_time_s=time.perf_counter() - t0,
+        iterations=outer + 1, function_evaluations=int(prob.num_evaluations) + offset,
+        gradient_evaluations=int(prob.num_gradient_evaluations) + offset, wall_time_s=time.perf_counter() - t0,
         history=list(history.records) if history is not None else [], method="auglag",
         active_constraints=k["active_constraints"])

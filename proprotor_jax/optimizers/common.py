@@ -19,7 +19,9 @@ def kkt_at(prob, x, active_tol=1e-6):
     return f, g, k
 
 
-def make_record(prob, iteration, x, t_start, extra=None):
+def make_record(prob, iteration, x, t_start, extra=None, evaluation_offset=0):
+    """One history record at x. Evaluation counts are those of the whole run: this process's
+    (``prob.num_evaluations``) plus ``evaluation_offset`` (see :func:`evaluations_before`)."""
     f, g, k = kkt_at(prob, x)
     record = {
         "iteration": int(iteration),
@@ -29,8 +31,9 @@ def make_record(prob, iteration, x, t_start, extra=None):
         "stationarity": k["stationarity"],
         "feasibility": k["feasibility"],
         "complementarity": k["complementarity"],
-        "function_evaluations": int(prob.num_evaluations),
-        "gradient_evaluations": int(prob.num_gradient_evaluations),
+        "function_evaluations": int(prob.num_evaluations) + int(evaluation_offset),
+        "gradient_evaluations": int(prob.num_gradient_evaluations) + int(evaluation_offset),
+        "cumulative_counts": True,
         "wall_time_s": time.perf_counter() - t_start,
     }
     values = prob.evaluate(x)
@@ -39,6 +42,26 @@ def make_record(prob, iteration, x, t_start, extra=None):
     if extra:
         record.update(extra)
     return record
+
+
+def evaluations_before(records) -> int:
+    """Model evaluations (each with its gradient) spent by the processes that wrote
+    ``records``: the last record's count when records are cumulative; for older histories,
+    whose counts restart with each resumed process, the sum of each segment's last count."""
+    if not records:
+        return 0
+    if records[-1].get("cumulative_counts"):
+        return int(records[-1]["function_evaluations"])
+    total, prev = 0, 0
+    for r in records:
+        n = int(r["function_evaluations"])
+        if r.get("cumulative_counts"):
+            total, prev = n, 0  # a cumulative record carries everything before it
+            continue
+        if n < prev:  # a resumed process: its counter restarted
+            total += prev
+        prev = n
+    return total + prev
 
 
 class Progress:

@@ -13,17 +13,20 @@ from .ties import separate_ties
 
 
 def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
-              history=None, progress=True, iteration_offset=0, t_offset=0.0, incumbent=None):
+              history=None, progress=True, iteration_offset=0, t_offset=0.0, incumbent=None,
+              evaluations_offset=0):
     """Minimize with scipy's SLSQP.
 
     ``history`` is a HistoryWriter (or None); each SLSQP iteration appends a record.
-    ``iteration_offset``/``t_offset`` continue counts of a resumed run.
+    ``iteration_offset``/``t_offset``/``evaluations_offset`` continue the counts of a resumed
+    run (iterations, wall time, model evaluations before this process).
     ``incumbent``: a history record that already met the KKT tolerances (a resumed run that
     was stopped during its tie restart). The resumed pass then plays the part of that restart:
     no further restart is spawned, and the incumbent is returned unless the pass ends feasible,
     converged and better.
     """
     t0 = time.perf_counter() - t_offset
+    offset = int(evaluations_offset) - int(prob.num_evaluations)  # counts of this run only
     eq = [i for i, k in enumerate(prob.constraint_kinds) if k == "eq"]
     ineq = [i for i, k in enumerate(prob.constraint_kinds) if k == "ineq"]
 
@@ -45,7 +48,7 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
 
     def callback(xk):
         count["it"] += 1
-        rec = make_record(prob, count["it"], xk, t0)
+        rec = make_record(prob, count["it"], xk, t0, evaluation_offset=offset)
         if history is not None:
             history.append(rec)
         show(rec)
@@ -83,8 +86,8 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
                    f"resumed pass ended {'worse' if res.success else 'unconverged'} ({res.message})")
     return OptimizationResult(
         x=x, success=ok, optimizer_success=optimizer_ok, message=message, kkt=k,
-        iterations=nit + iteration_offset, function_evaluations=int(prob.num_evaluations),
-        gradient_evaluations=int(prob.num_gradient_evaluations), wall_time_s=time.perf_counter() - t0,
+        iterations=nit + iteration_offset, function_evaluations=int(prob.num_evaluations) + offset,
+        gradient_evaluations=int(prob.num_gradient_evaluations) + offset, wall_time_s=time.perf_counter() - t0,
         history=list(history.records) if history is not None else [], method="slsqp",
         active_constraints=k["active_constraints"])
 
