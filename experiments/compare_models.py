@@ -1,8 +1,9 @@
 """BEMT and UVLM along one optimization history (the study's Figs. 5-8 in spirit).
 
 For a committed run (experiments/results/<case>/history.jsonl), evaluates the design of every
-k-th iteration (and the last) with both models at the case's settings (forward only, one
-compilation per model), and draws:
+k-th iteration up to the final design (result.json's when the run has finished, else the last
+record) with both models at the case's settings (forward only, one compilation per model), and
+draws:
 
 * efficiency and thrust of both models vs iteration (the optimizer followed the case's model);
 * for the initial and final designs: normal and circumferential loading along the blade
@@ -48,10 +49,19 @@ def main(argv=None) -> int:
         raise SystemExit(f"no history in {out_dir}")
     prob = DesignProblem.from_case(args.case.removesuffix("_auglag"))
     x0 = prob.initial_point()
-    picks = [0] + [i for i in range(args.every - 1, len(history), args.every)]
-    if picks[-1] != len(history):
-        picks.append(len(history))
+    # the final design is result.json's (a run may keep an earlier KKT point than its last
+    # record, e.g. after a tie restart that did not improve), else the last record's
+    result_path = out_dir / "result.json"
+    final = json.loads(result_path.read_text()) if result_path.is_file() else None
+    last = len(history)
+    if final is not None:
+        last = next((r["iteration"] for r in history if np.array_equal(r["x"], final["x"])), last)
+    picks = [0] + [i for i in range(args.every - 1, last, args.every)]
+    if picks[-1] != last:
+        picks.append(last)
     xs = [x0 if i == 0 else np.asarray(history[i - 1]["x"]) for i in picks]
+    if final is not None:
+        xs[-1] = np.asarray(final["x"])
     settings = {"uvlm": dataclasses.replace(prob.settings, model="uvlm"),
                 "bemt": dataclasses.replace(prob.settings, model="bemt")}
     values, finals = {}, {}
