@@ -106,23 +106,72 @@ def test_evaluation_counts_of_a_history_written_by_several_processes():
 
 
 def test_resume_during_a_tie_restart_keeps_the_earlier_kkt_point(case1_runs, tmp_path):
-    """A run stopped after reaching a KKT point, while its tie restart was still going: the
-    resumed pass (here cut short by maxiter, so unconverged) must not replace that point,
-    and the point is re-verified with fresh gradients."""
+    """A run stopped after reaching a KKT point, while a restart was still going: the resumed
+    pass (here cut short by maxiter, so unconverged) must not replace that point, and the
+    point is re-verified with fresh gradients. Case 1's first pass stops at a tie (chord
+    control points 5-6 both on the lower bound) that fails the one-sided check; its restart
+    reaches the optimum without the tie."""
     prob, res, _, out = case1_runs
     records = read_history(out / "slsqp.jsonl")
     kkt_rows = [i for i, r in enumerate(records) if r["stationarity"] <= 1e-6 and r["feasibility"] <= 1e-8]
     assert kkt_rows, "the case-1 history has no record meeting the KKT tolerances"
-    head = records[: kkt_rows[0] + 1]
     # the restart's first iterate: a point away from the optimum (the initial design)
-    restart = dict(records[0], iteration=head[-1]["iteration"] + 1)
     path = tmp_path / "stopped_in_restart.jsonl"
-    path.write_text("".join(json.dumps(r) + "\n" for r in head + [restart]))
-    resumed = pj.optimize(prob, method="slsqp", history_path=path, resume=True, progress=False, maxiter=2)
+
+    def resume_after(row):
+        head = records[: row + 1]
+        path.write_text("".join(json.dumps(r) + "\n" for r in head + [dict(records[0], iteration=len(head) + 1)]))
+        return head[-1], pj.optimize(prob, method="slsqp", history_path=path, resume=True, progress=False,
+                                     maxiter=2)
+
+    kept, resumed = resume_after(kkt_rows[-1])
     assert resumed.success and "kept the KKT point of iteration" in resumed.message
-    np.testing.assert_allclose(resumed.x, head[-1]["x"], atol=0)
-    assert resumed.kkt["stationarity"] <= 1e-6
+    np.testing.assert_allclose(resumed.x, kept["x"], atol=0)
+    assert resumed.kkt["stationarity"] <= 1e-6 and resumed.kkt["tie_check"] is None
+    tied_first = kkt_rows[0]
+    if records[tied_first]["x"][5] == records[tied_first]["x"][6] == 0.0:
+        kept, resumed = resume_after(tied_first)
+        check = resumed.kkt["tie_check"]
+        print(f"first-pass tie at iteration {kept['iteration']}: one-sided check {check}")
+        assert check["indices"] == [5, 6] and not check["passed"] and not resumed.success
     # without an earlier KKT record the same cut-short resume reports failure
-    path.write_text(json.dumps(restart) + "\n")
+    path.write_text(json.dumps(dict(records[0], iteration=1)) + "\n")
     plain = pj.optimize(prob, method="slsqp", history_path=path, resume=True, progress=False, maxiter=2)
     assert not plain.success
+
+
+def test_one_sided_tie_check_matches_one_sided_differences(case1_problem):
+    """At chord control points tied on the lower bound, D_i of the one-sided check equals the
+    one-sided finite difference of L = f + lambda . g along the inward move (step-size study),
+    while the plain gradient at the tie can take the other branch."""
+    from proprotor_jax.optimizers.ties import one_sided_tie_check, tied_points_on_bounds
+    prob = case1_problem
+    x = prob.initial_point()
+    x[1:4] = (0.2, 0.35, 0.5)   # free chord control points (the initial ones are all equal)
+    x[4:7] = 0.0   # chord control points 4-6 on the 1 in lower bound: a three-point tie
+    tied, on_bounds = tied_points_on_bounds(prob, x)
+    assert tied == [4, 5, 6] and on_bounds
+    lam = np.array([0.3])  # any multiplier: the identity D_i = s_i dL/dx_i holds for all
+    d = one_sided_tie_check(prob, x, lam)
+
+    def lagrangian(z):
+        f, g, _, _ = prob.objective_and_constraints(z, gradients=False)
+        return f + lam @ g
+
+    l0 = lagrangian(x)
+    for i, d_i in d.items():
+        errs = []
+        for h in (1e-3, 1e-4, 1e-5):
+            z = x.copy()
+            z[i] += h
+            errs.append(abs((lagrangian(z) - l0) / h - d_i))
+        print(f"x{i}: D = {d_i:+.6e}, one-sided FD errors {errs}")
+        assert errs[-1] < 1e-4 * max(1.0, abs(d_i)) and errs[-1] < errs[0]
+    _, _, df, dg = prob.objective_and_constraints(x, gradients=True)
+    at_tie = np.asarray(df) + lam @ np.asarray(dg)
+    # the end of the tie (x4, next to a free point) is where the two branches differ
+    assert abs(at_tie[4] - d[4]) > 1e-3 * abs(d[4])
+    with pytest.raises(ValueError, match="off the bounds"):
+        z = x.copy()
+        z[2:4] = 0.5
+        one_sided_tie_check(prob, z, lam)

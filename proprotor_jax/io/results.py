@@ -25,7 +25,8 @@ def build_result_record(prob, res) -> dict:
         "optimizer_success": bool(res.optimizer_success),
         "message": res.message,
         "kkt": {k: res.kkt[k] for k in ("stationarity", "feasibility", "complementarity", "multipliers",
-                                        "bound_multipliers", "active_bounds")},
+                                        "bound_multipliers", "active_bounds", "tie_check")
+                if k in res.kkt},
         "tolerances": {"stationarity": s.stationarity_tol, "feasibility": s.feasibility_tol},
         "iterations": int(res.iterations),
         "function_evaluations": int(res.function_evaluations),

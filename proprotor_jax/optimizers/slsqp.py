@@ -9,7 +9,7 @@ from scipy.optimize import minimize
 
 from .common import Progress, kkt_at, make_record
 from .result import OptimizationResult
-from .ties import separate_ties
+from .ties import one_sided_tie_check, separate_ties, tied_points_on_bounds
 
 
 def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
@@ -55,13 +55,39 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
 
     lower, upper = prob.bounds
     bounds = list(zip(lower, upper))
+
+    def tie_check_passes(x):
+        """(passed, record): the one-sided tie check at a KKT point whose ties lie on bounds;
+        (False, None) when it does not apply (no KKT point, or a tie off the bounds)."""
+        tied, on_bounds = tied_points_on_bounds(prob, x)
+        if not tied or not on_bounds:
+            return False, None
+        _, _, k = kkt_at(prob, x)
+        if k["stationarity"] > stationarity_tol or k["feasibility"] > feasibility_tol:
+            return False, None
+        d = one_sided_tie_check(prob, x, k["multipliers"])
+        passed = min(d.values()) >= -stationarity_tol
+        return passed, {"indices": list(d), "one_sided_lagrangian_derivatives": list(d.values()),
+                        "passed": bool(passed)}
+
+    if incumbent is not None:
+        x_inc = prob._check_x(incumbent["x"])
+        passed, check = tie_check_passes(x_inc)
+        if passed:
+            # the stopped tie restart is not needed: the one-sided check settles the tie
+            return _result(prob, x_inc, True, f"kept the KKT point of iteration {incumbent['iteration']} "
+                           "from the history: its ties pass the one-sided check", iteration_offset,
+                           offset, t0, history, stationarity_tol, feasibility_tol, check)
     res = minimize(fun, np.asarray(x0, float), jac=True, method="SLSQP", bounds=bounds,
                    constraints=constraints, callback=callback, options={"maxiter": maxiter, "ftol": ftol})
     nit = int(res.nit)
     # PCHIP's limiter is not differentiable where neighbouring control points tie (e.g. two
     # chord points both at the lower bound), and SLSQP can stop there on the derivative of the
-    # wrong side. Restart from the tie pulled apart; keep the restart only if it is better.
-    for _ in range(0 if incumbent is not None else 3):
+    # wrong side. Ties on bounds are settled by the one-sided check (one gradient per tied
+    # point); otherwise restart from the tie pulled apart and keep the restart if it is better.
+    checked_x = np.clip(res.x, lower, upper)
+    passed, tie_check = tie_check_passes(checked_x) if res.success else (False, None)
+    for _ in range(0 if (incumbent is not None or passed) else 3):
         nudged = _separate_ties(prob, np.clip(res.x, lower, upper))
         if nudged is None:
             break
@@ -79,14 +105,26 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     optimizer_ok, message = bool(res.success), str(res.message)
     if incumbent is not None and not (ok and f < float(incumbent["objective"]) - 1e-12):
         x = prob._check_x(incumbent["x"])
-        f, _, k = kkt_at(prob, x)  # re-verified with fresh gradients, not copied from the record
-        ok = k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
         optimizer_ok = True
         message = (f"kept the KKT point of iteration {incumbent['iteration']} from the history: the "
                    f"resumed pass ended {'worse' if res.success else 'unconverged'} ({res.message})")
+    if not np.array_equal(x, checked_x):  # a restart or the incumbent replaced the checked point
+        _, tie_check = tie_check_passes(x)
+    return _result(prob, x, optimizer_ok, message, nit + iteration_offset, offset, t0, history,
+                   stationarity_tol, feasibility_tol, tie_check)
+
+
+def _result(prob, x, optimizer_ok, message, iterations, offset, t0, history, stationarity_tol,
+            feasibility_tol, tie_check):
+    """The OptimizationResult at x, its KKT measures recomputed with fresh gradients. A tie on
+    the bounds that fails the one-sided check makes the result unsuccessful."""
+    _, _, k = kkt_at(prob, x)
+    k["tie_check"] = tie_check
+    ok = (optimizer_ok and k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
+          and (tie_check is None or tie_check["passed"]))
     return OptimizationResult(
         x=x, success=ok, optimizer_success=optimizer_ok, message=message, kkt=k,
-        iterations=nit + iteration_offset, function_evaluations=int(prob.num_evaluations) + offset,
+        iterations=iterations, function_evaluations=int(prob.num_evaluations) + offset,
         gradient_evaluations=int(prob.num_gradient_evaluations) + offset, wall_time_s=time.perf_counter() - t0,
         history=list(history.records) if history is not None else [], method="slsqp",
         active_constraints=k["active_constraints"])

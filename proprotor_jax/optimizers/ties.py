@@ -33,3 +33,54 @@ def separate_ties(values, bounds, tol=1e-9, gap=0.01):
             x[move] = np.clip(x[move] + (gap if (x[move] - lo) < 0.5 * span else -gap) * span, lo, hi)
             changed = True
     return x if changed else None
+
+
+def tied_points_on_bounds(prob, x, tol=1e-9):
+    """Scaled-vector indices of control points tied with a neighbour, and whether all of them
+    lie on a bound of the scaled box [0, 1] (the only ties :func:`one_sided_tie_check` handles)."""
+    x = np.asarray(x, dtype=np.float64)
+    tied = set()
+    for idx in prob.control_point_groups():
+        for a, b in zip(idx[:-1], idx[1:]):
+            if abs(x[a] - x[b]) <= tol:
+                tied.update((a, b))
+    tied = sorted(tied)
+    on_bounds = all(x[i] <= tol or x[i] >= 1.0 - tol for i in tied)
+    return tied, on_bounds
+
+
+def one_sided_tie_check(prob, x, multipliers, eps=1e-8):
+    """One-sided first-order check at a KKT point whose tied control points lie on bounds.
+
+    At a tie PCHIP's slope formula switches branch, and the exact gradient there is that of the
+    branch the tie itself selects (zero slope change), which can differ from the derivative in
+    the direction the point may actually move (inward from its bound). For each tied point i
+    with inward sign s_i (+1 off a lower bound, -1 off an upper bound) this returns
+
+        D_i = s_i * dL/dx_i,   L = f + multipliers . g,
+
+    with the gradient evaluated exactly at x + eps * s_i * e_i, i.e. on the smooth piece that
+    the inward move enters (error O(eps)). D_i >= 0 for all i: no single tied point can move
+    inward with a first-order gain, with the constraints held through their multipliers.
+    It checks the coordinate directions, not every combination of them.
+
+    Args:
+        prob: a DesignProblem; x: (n,) scaled point; multipliers: (m,) constraint multipliers
+            of the KKT fit at x (kkt_measures' "multipliers").
+    Returns:
+        dict {index: D_i} over the tied points, empty when there is no tie.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    lam = np.asarray(multipliers, dtype=np.float64)
+    tied, on_bounds = tied_points_on_bounds(prob, x)
+    if not on_bounds:
+        raise ValueError("one_sided_tie_check handles ties on bounds only; x has a tie off the bounds")
+    out = {}
+    for i in tied:
+        s = 1.0 if x[i] <= 0.5 else -1.0
+        probe = x.copy()
+        probe[i] += s * eps
+        _, _, df, dg = prob.objective_and_constraints(probe, gradients=True)
+        grad_l = np.asarray(df) + lam @ np.asarray(dg).reshape(len(lam), -1)
+        out[i] = float(s * grad_l[i])
+    return out
