@@ -53,7 +53,7 @@ def _write_figures(prob, x, history, record, method, out: pathlib.Path):
                            title=f"{s.name} ({s.model}, {method}): eta {record['initial']['efficiency']:.4f}"
                                  f" -> {record['final']['efficiency']:.4f}")
     plot_convergence(history, prob.thrust_target, out / "convergence.png", title=f"{s.name} convergence",
-                     constraint_names=prob.constraint_names)
+                     constraint_names=prob.constraint_names, final_x=x)
 
 
 def _figures(args) -> int:

@@ -81,11 +81,21 @@ def plot_design_comparison(prob, x_initial, x_final, path, title=""):
     plt.close(fig)
 
 
-def plot_convergence(history, thrust_target, path, title="", constraint_names=()):
-    """rpm, thrust - target, efficiency (and OASPL, KKT stationarity) per iteration."""
+def plot_convergence(history, thrust_target, path, title="", constraint_names=(), final_x=None):
+    """rpm, thrust - target, efficiency (and OASPL, KKT stationarity) per iteration.
+
+    ``final_x``: the result's design vector; the record holding it is marked (a run may keep
+    an earlier KKT point than its last record). The linear panels are scaled to the bulk of
+    the history, so that one wild line-search step of a restart does not flatten the rest;
+    points outside are counted in the panel.
+    """
     if not history:
         return
     it = [h["iteration"] for h in history]
+    final_it = None
+    if final_x is not None:
+        final_it = next((h["iteration"] for h in history
+                         if np.allclose(h["x"], final_x, rtol=0, atol=1e-12)), None)
     panels = [("rpm", [h["rpm"] for h in history], "rpm"),
               ("thrust - target [N]", [h["thrust"] - thrust_target for h in history], "thrust"),
               ("efficiency", [h["efficiency"] for h in history], "eta")]
@@ -100,8 +110,20 @@ def plot_convergence(history, thrust_target, path, title="", constraint_names=()
         a.plot(it, values, ".-")
         a.set_ylabel(label)
         a.grid(alpha=0.3)
+        if final_it is not None:
+            a.axvline(final_it, color="C3", ls="--", lw=1, label=f"result (iteration {final_it})")
         if key == "kkt":
             a.set_yscale("log")
+        elif len(values) >= 8:
+            lo, hi = np.percentile(values, [5, 95])
+            pad = max(0.5 * (hi - lo), 1e-12 * max(abs(hi), 1.0))
+            outside = sum(v < lo - pad or v > hi + pad for v in values)
+            if outside:
+                a.set_ylim(lo - pad, hi + pad)
+                a.text(0.99, 0.04, f"{outside} point(s) off scale", transform=a.transAxes, ha="right",
+                       fontsize=8, color="0.4")
+    if final_it is not None:
+        ax[0].legend(loc="best", fontsize=8)
     ax[-1].set_xlabel("iteration")
     if title:
         ax[0].set_title(title)
