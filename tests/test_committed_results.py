@@ -7,7 +7,9 @@ evaluate the committed final design, and check that
 - the constraints hold (violation <= 1e-6, the issue's acceptance level) and the committed
   active constraints are the ones active now;
 - the KKT measures, recomputed here from fresh gradients, meet the acceptance levels
-  (stationarity <= 1e-5 on the scaled problem), so "converged" is not just a flag in a file.
+  (stationarity <= 1e-5 on the scaled problem), so "converged" is not just a flag in a file;
+- where control points tie on bounds (PCHIP's non-differentiable points), the one-sided tie
+  check recomputed here passes and matches the committed one.
 
 BEMT results run in the default suite (about 10 s each); vortex-lattice results (one
 paper-size UVLM evaluation and its gradient each, about a minute) are marked slow.
@@ -23,6 +25,7 @@ import pytest
 
 import proprotor_jax as pj
 from proprotor_jax.optimizers.common import kkt_at
+from proprotor_jax.optimizers.ties import one_sided_tie_check, tied_points_on_bounds
 
 RESULTS = pathlib.Path(__file__).resolve().parents[1] / "experiments" / "results"
 STATIONARITY_ACCEPT = 1e-5
@@ -65,3 +68,13 @@ def test_committed_result_reevaluates(path):
     assert kkt["feasibility"] <= FEASIBILITY_ACCEPT
     assert kkt["stationarity"] <= STATIONARITY_ACCEPT
     assert sorted(kkt["active_constraints"]) == sorted(result["active_constraints"])
+    # control points tied on bounds: the one-sided check, recomputed (it must have been run)
+    tied, on_bounds = tied_points_on_bounds(prob, x)
+    if tied:
+        assert on_bounds, f"ties off the bounds at {tied}: not verifiable by the one-sided check"
+        assert result["kkt"].get("tie_check") is not None, "a tied result without its tie check"
+        d = one_sided_tie_check(prob, x, kkt["multipliers"])
+        print(f"  one-sided tie check: {({i: round(v, 6) for i, v in d.items()})}")
+        assert min(d.values()) >= -STATIONARITY_ACCEPT
+        np.testing.assert_allclose(list(d.values()), result["kkt"]["tie_check"]["one_sided_lagrangian_derivatives"],
+                                   rtol=1e-6, atol=1e-9)
