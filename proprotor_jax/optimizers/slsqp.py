@@ -57,27 +57,29 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     bounds = list(zip(lower, upper))
 
     def tie_check_passes(x):
-        """(passed, record): the one-sided tie check at a KKT point whose ties lie on bounds;
-        (False, None) when it does not apply (no KKT point, or a tie off the bounds)."""
+        """(passed, record, kkt): the one-sided tie check at a KKT point whose ties lie on
+        bounds; (False, None, kkt or None) when it does not apply (no KKT point, or a tie off
+        the bounds). ``kkt`` (the measures at x, when computed) spares _result a model
+        evaluation: the check's probes evict x from the problem's one-entry cache."""
         tied, on_bounds = tied_points_on_bounds(prob, x)
         if not tied or not on_bounds:
-            return False, None
+            return False, None, None
         _, _, k = kkt_at(prob, x)
         if k["stationarity"] > stationarity_tol or k["feasibility"] > feasibility_tol:
-            return False, None
+            return False, None, k
         d = one_sided_tie_check(prob, x, k["multipliers"])
         passed = min(d.values()) >= -stationarity_tol
         return passed, {"indices": list(d), "one_sided_lagrangian_derivatives": list(d.values()),
-                        "passed": bool(passed)}
+                        "passed": bool(passed)}, k
 
     if incumbent is not None:
         x_inc = prob._check_x(incumbent["x"])
-        passed, check = tie_check_passes(x_inc)
+        passed, check, k_inc = tie_check_passes(x_inc)
         if passed:
             # the stopped tie restart is not needed: the one-sided check settles the tie
             return _result(prob, x_inc, True, f"kept the KKT point of iteration {incumbent['iteration']} "
                            "from the history: its ties pass the one-sided check", iteration_offset,
-                           offset, t0, history, stationarity_tol, feasibility_tol, check)
+                           offset, t0, history, stationarity_tol, feasibility_tol, check, k_inc)
     res = minimize(fun, np.asarray(x0, float), jac=True, method="SLSQP", bounds=bounds,
                    constraints=constraints, callback=callback, options={"maxiter": maxiter, "ftol": ftol})
     nit = int(res.nit)
@@ -86,7 +88,7 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     # wrong side. Ties on bounds are settled by the one-sided check (one gradient per tied
     # point); otherwise restart from the tie pulled apart and keep the restart if it is better.
     checked_x = np.clip(res.x, lower, upper)
-    passed, tie_check = tie_check_passes(checked_x) if res.success else (False, None)
+    passed, tie_check, k_checked = tie_check_passes(checked_x) if res.success else (False, None, None)
     for _ in range(0 if (incumbent is not None or passed) else 3):
         nudged = _separate_ties(prob, np.clip(res.x, lower, upper))
         if nudged is None:
@@ -105,20 +107,24 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     optimizer_ok, message = bool(res.success), str(res.message)
     if incumbent is not None and not (ok and f < float(incumbent["objective"]) - 1e-12):
         x = prob._check_x(incumbent["x"])
+        k = None
         optimizer_ok = True
         message = (f"kept the KKT point of iteration {incumbent['iteration']} from the history: the "
                    f"resumed pass ended {'worse' if res.success else 'unconverged'} ({res.message})")
     if not np.array_equal(x, checked_x):  # a restart or the incumbent replaced the checked point
-        _, tie_check = tie_check_passes(x)
+        _, tie_check, k_checked = tie_check_passes(x)
+    if k_checked is not None:  # measured at x itself (by the tie check), before its probes
+        k = k_checked
     return _result(prob, x, optimizer_ok, message, nit + iteration_offset, offset, t0, history,
-                   stationarity_tol, feasibility_tol, tie_check)
+                   stationarity_tol, feasibility_tol, tie_check, k)
 
 
 def _result(prob, x, optimizer_ok, message, iterations, offset, t0, history, stationarity_tol,
-            feasibility_tol, tie_check):
-    """The OptimizationResult at x, its KKT measures recomputed with fresh gradients. A tie on
-    the bounds that fails the one-sided check makes the result unsuccessful."""
-    _, _, k = kkt_at(prob, x)
+            feasibility_tol, tie_check, kkt=None):
+    """The OptimizationResult at x, with its KKT measures from fresh gradients (``kkt``, when
+    already computed at x, else computed here). A tie on the bounds that fails the one-sided
+    check makes the result unsuccessful."""
+    k = dict(kkt_at(prob, x)[2] if kkt is None else kkt)
     k["tie_check"] = tie_check
     ok = (optimizer_ok and k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
           and (tie_check is None or tie_check["passed"]))
