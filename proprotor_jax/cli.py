@@ -13,15 +13,16 @@ import time
 def _optimize(args) -> int:
     from .io import build_result_record, write_result
     from .optimizers import optimize
-    from .problem import DesignProblem
+    from .problem import DesignProblem, case_settings
 
     if args.maxiter is not None and args.maxiter < 1:
         raise ValueError(f"--maxiter must be >= 1, got {args.maxiter}")
     t0 = time.perf_counter()
-    prob = DesignProblem.from_case(args.config, **({"method": args.method} if args.method else {}))
-    s = prob.settings
+    s = case_settings(args.config, **({"method": args.method} if args.method else {}))
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    _check_resumed_settings(s, out / "settings.json", args.resume)  # before any compilation
+    prob = DesignProblem(s)
     print(f"{s.name}: model={s.model}, constraints={list(prob.constraint_names)}, "
           f"thrust target {prob.thrust_target:.6f} N (set-up incl. compilation {time.perf_counter() - t0:.1f} s)",
           file=sys.stderr)
@@ -43,6 +44,24 @@ def _optimize(args) -> int:
         "figures": [str(out / "design.png"), str(out / "convergence.png")],
     }, indent=2))
     return 0 if res.success else 1
+
+
+def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
+    """Record the case settings beside the history; refuse to resume a history written under
+    different settings (a changed config would otherwise mix two problems in one history)."""
+    import dataclasses
+
+    current = json.loads(json.dumps(dataclasses.asdict(settings)))  # tuples -> lists, as stored
+    if resume and path.is_file():
+        stored = json.loads(path.read_text())
+        changed = sorted(k for k in set(stored) | set(current) if stored.get(k) != current.get(k))
+        # the iteration limit and method may change between passes; the problem may not
+        changed = [k for k in changed if k not in ("maxiter", "method")]
+        if changed:
+            raise ValueError(f"config: cannot resume {str(path.parent)!r}: its history was written "
+                             f"with different settings for {changed}; move the folder aside or "
+                             f"restore the config")
+    path.write_text(json.dumps(current, indent=2) + "\n")
 
 
 def _write_figures(prob, x, history, record, method, out: pathlib.Path):

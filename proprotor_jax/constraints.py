@@ -4,6 +4,8 @@ aggregation (docs/physics.md §5). All functions are pure and differentiable.
 
 from __future__ import annotations
 
+import math
+
 import jax.numpy as jnp
 from jax import lax
 
@@ -32,23 +34,42 @@ def second_derivative(values, positions):
     return jnp.concatenate([inner[:1], inner, inner[-1:]])
 
 
-def ks_max(g, rho=50.0):
-    """Smooth conservative maximum: max(g) <= KS <= max(g) + ln(n)/rho.
+def ks_max(g, rho=50.0, bound="upper"):
+    """Smooth maximum by Kreisselmeier-Steinhauser aggregation.
+
+    ``bound="upper"`` (the conservative KS of docs/problem.md): max(g) <= KS <= max(g) + ln(n)/rho.
+    ``bound="lower"``: the same function shifted down by ln(n)/rho, so max(g) - ln(n)/rho <= KS
+    <= max(g), exact when all n values are equal. Why the choice exists: with ``"upper"`` a curve
+    whose curvature is exactly zero at k stations (a chord plateau on a bound) has KS >= ln(k)/rho
+    > 0, so "KS <= 0" forbids it and forces a microscopic dome (experiments/results/case4/attempt1_conservative_ks/STATUS.md);
+    ``"lower"`` admits the plateau and errs by at most ln(n)/rho on the permissive side instead.
 
     Uses the max-shifted form, so no overflow. ``rho`` is the aggregation parameter; it acts on
     the values as given, so normalise ``g`` to O(1) first (the design problem does).
     """
+    if bound not in ("upper", "lower"):
+        raise ValueError(f"bound must be 'upper' or 'lower', got {bound!r}")
     g = jnp.asarray(g)
     gmax = jnp.max(g)
     # stop_gradient on the shift: KS is invariant to it, and its derivative would only add a
     # kink-valued term that cancels exactly
     shift = lax.stop_gradient(gmax)
-    return shift + jnp.log(jnp.sum(jnp.exp(rho * (g - shift)))) / rho
+    ks = shift + jnp.log(jnp.sum(jnp.exp(rho * (g - shift)))) / rho
+    if bound == "lower":
+        ks = ks - math.log(g.size) / rho
+    return ks
 
 
-def ks_min(g, rho=50.0):
-    """Smooth conservative minimum: min(g) - ln(n)/rho <= KS_min <= min(g)."""
-    return -ks_max(-jnp.asarray(g), rho)
+def ks_min(g, rho=50.0, bound="lower"):
+    """Smooth minimum, the mirror of :func:`ks_max`.
+
+    ``bound="lower"`` (conservative for "KS_min >= 0"): min(g) - ln(n)/rho <= KS_min <= min(g).
+    ``bound="upper"``: min(g) <= KS_min <= min(g) + ln(n)/rho, exact when all values are equal.
+    """
+    if bound not in ("upper", "lower"):
+        raise ValueError(f"bound must be 'upper' or 'lower', got {bound!r}")
+    mirrored = {"lower": "upper", "upper": "lower"}[bound]
+    return -ks_max(-jnp.asarray(g), rho, bound=mirrored)
 
 
 __all__ = ["second_derivative", "ks_max", "ks_min"]

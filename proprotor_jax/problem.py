@@ -23,7 +23,9 @@ for "eq" and g <= 0 for "ineq"):
 * oaspl (ineq, cases 5-6): (OASPL - (OASPL_initial - 4 dB)) / 1 dB <= 0.
 
 Curvatures are normalized to O(1) before KS so that ``ks_rho`` (default 100) sets the
-conservatism: KS exceeds the true maximum by at most ln(20)/rho = 0.03 in those units.
+conservatism: KS exceeds the true maximum by at most ln(20)/rho = 0.03 in those units. With
+``ks_side = "permissive"`` both aggregates are shifted by ln(20)/rho toward feasibility: exact on
+a plateau (zero curvature at every station counted), admitting at most 0.03 of the wrong sign.
 """
 
 from __future__ import annotations
@@ -156,14 +158,20 @@ def derived_outputs(design: Design, settings: CaseSettings, thrust, torque, oasp
     efficiency = jnp.where(positive, thrust * settings.v_inf / jnp.where(positive, power, 1.0), 0.0)
     chord_curv = second_derivative(rotor.chord, rotor.radii) * TIP_RADIUS**2 / BASELINE_CHORD
     twist_curv = second_derivative(rotor.twist, rotor.radii) * TIP_RADIUS**2
+    # "conservative": the aggregate never understates a violation (chord KS_max above the max,
+    # twist KS_min below the min); "permissive": both shifted by ln(n)/rho toward the feasible
+    # side, exact when the curvature is equal at every station (a plateau)
+    conservative = settings.ks_side == "conservative"
+    chord_ks_bound = "upper" if conservative else "lower"
+    twist_ks_bound = "lower" if conservative else "upper"
     out = dict(
         efficiency=efficiency,
         thrust=thrust,
         torque=torque,
         power=power,
         oaspl=oaspl,
-        chord_curvature=ks_max(chord_curv, settings.ks_rho),
-        twist_curvature=ks_min(twist_curv, settings.ks_rho),
+        chord_curvature=ks_max(chord_curv, settings.ks_rho, bound=chord_ks_bound),
+        twist_curvature=ks_min(twist_curv, settings.ks_rho, bound=twist_ks_bound),
     )
     if details:
         out.update(radii=rotor.radii, chord=rotor.chord, twist=rotor.twist, chord_d2=chord_curv,
@@ -188,6 +196,16 @@ class _Cache:
     x: np.ndarray | None = None
     values: np.ndarray | None = None
     jacobian: np.ndarray | None = None
+
+
+def case_settings(case: str, **overrides) -> CaseSettings:
+    """The settings of ``experiments/<case>.toml`` or of a path to a TOML config, with keyword
+    overrides; validated, nothing compiled."""
+    path = pathlib.Path(case)
+    if not path.suffix:
+        path = experiments_dir() / f"{case}.toml"
+    settings = CaseSettings.from_toml(path)
+    return settings.replace(**overrides) if overrides else settings
 
 
 class DesignProblem:
@@ -241,13 +259,7 @@ class DesignProblem:
     def from_case(cls, case: str, **overrides) -> "DesignProblem":
         """The problem of ``experiments/<case>.toml`` ("case1" .. "case6", "case1_noise")
         or of a path to a TOML config; keyword overrides replace settings fields."""
-        path = pathlib.Path(case)
-        if not path.suffix:
-            path = experiments_dir() / f"{case}.toml"
-        settings = CaseSettings.from_toml(path)
-        if overrides:
-            settings = settings.replace(**overrides)
-        return cls(settings)
+        return cls(case_settings(case, **overrides))
 
     @property
     def bounds(self):

@@ -50,6 +50,11 @@ class CaseSettings:
     acoustic: bool = False
     oaspl_reduction_db: float = 4.0  # OASPL <= initial OASPL - this
     ks_rho: float = 100.0  # KS parameter acting on normalized curvatures (see problem.py)
+    # which side of the true extreme curvature the KS aggregate lies on: "conservative"
+    # (docs/problem.md; KS >= max, so exact plateaus are infeasible by up to ln(k)/rho) or
+    # "permissive" (shifted by ln(n)/rho; exact on plateaus, may admit curvature up to
+    # ln(n)/rho of the wrong sign). See constraints.ks_max and experiments/results/case4/attempt1_conservative_ks/STATUS.md.
+    ks_side: str = "conservative"
     # acoustics
     observer: tuple = STUDY_MICROPHONE  # m, rotor frame, position at t = 0
     observer_moves_with_rotor: bool = True
@@ -89,6 +94,8 @@ class CaseSettings:
             raise ValueError(f"thrust_target must be > 0 N, got {self.thrust_target}")
         if len(self.observer) != 3 or not all(math.isfinite(float(v)) for v in self.observer):
             raise ValueError(f"observer must be 3 finite coordinates in metres, got {self.observer}")
+        if self.ks_side not in ("conservative", "permissive"):
+            raise ValueError(f"ks_side must be 'conservative' or 'permissive', got {self.ks_side!r}")
         if self.method not in ("slsqp", "auglag"):
             raise ValueError(f"method must be 'slsqp' or 'auglag', got {self.method!r}")
         if self.wing and self.model != "uvlm":

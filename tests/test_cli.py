@@ -5,6 +5,9 @@ import json
 import pytest
 
 from proprotor_jax.cli import main
+from proprotor_jax.problem import experiments_dir
+
+EXPERIMENTS = experiments_dir()
 
 REQUIRED = ("case", "model", "x", "success", "kkt", "iterations", "function_evaluations",
             "gradient_evaluations", "wall_time_s", "initial", "final", "active_constraints")
@@ -32,6 +35,14 @@ def test_optimize_case1_writes_results(case1_problem, tmp_path, capsys):
     assert (out / "design.png").stat().st_size > 10_000 and (out / "convergence.png").stat().st_size > 10_000
     assert main(["figures", str(tmp_path / "missing")]) == 2
     assert "folder" in capsys.readouterr().err
+    # the settings are stored beside the history, and a resume under a changed config is
+    # refused (naming the changed key) instead of mixing two problems in one history
+    assert json.loads((out / "settings.json").read_text())["ks_side"] == "conservative"
+    changed = tmp_path / "case1_changed.toml"
+    changed.write_text((EXPERIMENTS / "case1.toml").read_text().replace("ks_rho = 100.0", "ks_rho = 50.0"))
+    assert main(["optimize", str(changed), "--out", str(out), "--resume", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot resume" in err and "ks_rho" in err
 
 
 def test_evaluate_prints_json_with_oaspl(case1_problem, tmp_path, capsys):

@@ -22,6 +22,32 @@ def test_ks_bounds(rho):
         assert np.min(g) - np.log(n) / rho - 1e-12 <= km <= np.min(g)
 
 
+@pytest.mark.parametrize("rho", [1.0, 50.0, 300.0])
+def test_ks_permissive_side_bounds_and_exact_on_equal_values(rho):
+    """bound="lower" for KS_max (and "upper" for KS_min) is the other side of the extreme:
+    max - ln(n)/rho <= KS <= max, and exact when every value is equal (a curvature plateau)."""
+    for _ in range(20):
+        g = RNG.normal(size=int(RNG.integers(2, 40))) * RNG.uniform(0.1, 10.0)
+        n = g.size
+        k = float(ks_max(g, rho, bound="lower"))
+        assert np.max(g) - np.log(n) / rho - 1e-12 <= k <= np.max(g) + 1e-12
+        km = float(ks_min(g, rho, bound="upper"))
+        assert np.min(g) - 1e-12 <= km <= np.min(g) + np.log(n) / rho + 1e-12
+    for value in (0.0, -2.5, 7.0):
+        flat = np.full(20, value)
+        assert float(ks_max(flat, rho, bound="lower")) == pytest.approx(value, abs=1e-12)
+        assert float(ks_min(flat, rho, bound="upper")) == pytest.approx(value, abs=1e-12)
+        # the conservative side is off by exactly ln(n)/rho there
+        assert float(ks_max(flat, rho)) == pytest.approx(value + np.log(20) / rho, abs=1e-12)
+
+
+def test_ks_rejects_unknown_bound():
+    with pytest.raises(ValueError, match="bound"):
+        ks_max(np.zeros(3), 10.0, bound="middle")
+    with pytest.raises(ValueError, match="bound"):
+        ks_min(np.zeros(3), 10.0, bound="")
+
+
 def test_ks_no_overflow_and_finite_gradient_at_ties():
     g = jnp.array([1e4, 1e4, -3e4])
     assert np.isfinite(float(ks_max(g, 100.0)))
@@ -33,7 +59,8 @@ def test_ks_no_overflow_and_finite_gradient_at_ties():
 def test_ks_gradient_fd():
     g = RNG.normal(size=15)
     d = RNG.normal(size=15)
-    for fn in (lambda v: ks_max(v, 20.0), lambda v: ks_min(v, 20.0)):
+    for fn in (lambda v: ks_max(v, 20.0), lambda v: ks_min(v, 20.0),
+               lambda v: ks_max(v, 20.0, bound="lower"), lambda v: ks_min(v, 20.0, bound="upper")):
         exact = jnp.dot(jax.grad(fn)(jnp.asarray(g)), d)
         assert_gradient_matches(exact, central_difference_study(fn, g, d), 1e-8, label="KS")
 

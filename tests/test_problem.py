@@ -74,6 +74,31 @@ def test_concavity_constraints_and_their_gradients():
     _fd_check(prob, np.clip(x0 + 0.05 * rng.normal(size=13), 0.02, 0.98), 1e-6)
 
 
+def test_permissive_ks_admits_a_chord_plateau_on_the_bound():
+    """The chord the lattice prefers in cases 4-6: control points 1-3 on the 5 in bound, then a
+    concave fall. Its true maximum curvature is 0 (the plateau), so the conservative KS calls it
+    infeasible by about ln(k)/rho and the permissive one feasible; both agree with the true
+    extremes to within ln(20)/rho."""
+    from proprotor_jax.io.results import curvature_extremes
+
+    x = np.array([0.3, 1.0, 1.0, 1.0, 0.85, 0.5, 0.0, 0.6, 0.5, 0.4, 0.35, 0.3, 0.28])
+    g = {}
+    for side in ("conservative", "permissive"):
+        prob = DesignProblem(CaseSettings(name="plateau", concavity=True, track_oaspl=False, ks_side=side))
+        _, gv, _, _ = prob.objective_and_constraints(x, gradients=False)
+        g[side] = dict(zip(prob.constraint_names, gv))
+        ext = curvature_extremes(prob, x)
+        assert ext["chord_max"] == pytest.approx(0.0, abs=1e-9)
+        assert ext["ks_side"] == side
+    tol = np.log(20) / 100.0
+    assert 0.0 < g["conservative"]["chord_concavity"] <= tol + 1e-12
+    assert -tol - 1e-12 <= g["permissive"]["chord_concavity"] < 0.0
+    # the twist measure moves by exactly ln(20)/rho between the two sides
+    assert g["conservative"]["twist_concavity"] - g["permissive"]["twist_concavity"] == pytest.approx(tol, rel=1e-9)
+    with pytest.raises(ValueError, match="ks_side"):
+        CaseSettings(ks_side="exact")
+
+
 def test_one_compilation_serves_many_points(case1):
     before = case1._outputs_and_jacobian._cache_size()  # shared by every case-1 problem
     for s in np.linspace(0.1, 0.3, 4):

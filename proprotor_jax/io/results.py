@@ -40,8 +40,22 @@ def build_result_record(prob, res) -> dict:
         "constraint_kinds": dict(zip(prob.constraint_names, prob.constraint_kinds)),
         "active_constraints": list(res.active_constraints),
         "objective": float(f),
+        "curvature_extremes": curvature_extremes(prob, res.x),
         "machine": {"platform": platform.platform(), "processor": platform.machine()},
     }
+
+
+def curvature_extremes(prob, x) -> dict:
+    """The true extremes behind the KS concavity measures at design x, in the normalized units
+    of problem.py (chord: c'' R_tip^2 / 1.5 in; twist: theta'' R_tip^2, rad): "concave-down chord"
+    holds exactly when chord_max <= 0, "concave-up twist" when twist_min >= 0. Reported because
+    the KS aggregate sits ln(n)/rho off the true extreme (on the side ``ks_side`` chooses)."""
+    from ..problem import derived_outputs
+
+    # the curvatures depend on the geometry only; thrust and torque are placeholders
+    d = derived_outputs(prob.design_from_x(x), prob.settings, 1.0, 1.0, 0.0, details=True)
+    return {"chord_max": float(np.max(d["chord_d2"])), "twist_min": float(np.min(d["twist_d2"])),
+            "ks_side": prob.settings.ks_side, "ks_rho": prob.settings.ks_rho}
 
 
 def write_result(path, record: dict) -> None:

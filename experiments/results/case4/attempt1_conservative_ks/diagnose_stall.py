@@ -1,6 +1,6 @@
 """Case 4 stall diagnosis: KKT measures at record 64 with the plain gradient and with the
 nearly tied chord control points 1-3 nudged inward (two orderings). Run from the repository
-root: python experiments/results/case4/diagnose_stall.py"""
+root: python experiments/results/case4/attempt1_conservative_ks/diagnose_stall.py"""
 import json
 import pathlib
 
