@@ -22,6 +22,14 @@ for "eq" and g <= 0 for "ineq"):
 * twist_concavity (ineq, cases 4-6): -KS_min over stations of theta''(r) R_tip^2 <= 0.
 * oaspl (ineq, cases 5-6): (OASPL - (OASPL_initial - 4 dB)) / 1 dB <= 0.
 
+With ``concavity_form = "stations"`` the two KS rows are replaced by the constraints they
+aggregate, one per interior station: chord_concavity[i] = c''(r_i) R_tip^2 / c_ref <= 0 and
+twist_concavity[i] = -theta''(r_i) R_tip^2 <= 0, i = 1 .. n - 2. Why: a KS with rho = 100 on
+curvatures that change by O(100) per unit design step is smooth only over ~1e-4 in x; where the
+extreme station switches, SLSQP's linearization of the one aggregate fails and it cycles
+(experiments/results/case4/STATUS.md). Each station's curvature is a smooth function of the
+control points, and the QP sees all of them.
+
 Curvatures are normalized to O(1) before KS so that ``ks_rho`` (default 100) sets the
 conservatism: KS exceeds the true maximum by at most ln(20)/rho = 0.03 in those units. With
 ``ks_side = "permissive"`` both aggregates are shifted by ln(20)/rho toward feasibility: exact on
@@ -179,6 +187,23 @@ def derived_outputs(design: Design, settings: CaseSettings, thrust, torque, oasp
     return out
 
 
+def _station_concavity_rows(design: Design, settings: CaseSettings):
+    """(2 (n - 2),) per-station concavity constraints, feasible <= 0, in the normalized units of
+    the module docstring: c''(r_i) R^2 / 1.5 in, then -theta''(r_i) R^2, interior stations
+    i = 1 .. n - 2. Geometry only (no aerodynamics), so its Jacobian is cheap."""
+    d = derived_outputs(design, settings, 1.0, 1.0, 0.0, details=True)  # thrust, torque unused
+    return jnp.concatenate([d["chord_d2"][1:-1], -d["twist_d2"][1:-1]])
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_station_concavity(settings: CaseSettings):
+    """jit(x -> (rows, d rows / dx)) for concavity_form "stations" (forward mode: 13 inputs)."""
+    def rows(x):
+        return _station_concavity_rows(_design_from_scaled(x, settings), settings)
+
+    return jax.jit(lambda x: (rows(x), jax.jacfwd(rows)(x)))
+
+
 def _case_wing(settings: CaseSettings):  # pragma: no cover - needs the vortex-lattice package
     if not settings.wing:
         return None
@@ -196,6 +221,8 @@ class _Cache:
     x: np.ndarray | None = None
     values: np.ndarray | None = None
     jacobian: np.ndarray | None = None
+    station_g: np.ndarray | None = None  # per-station concavity rows (concavity_form "stations")
+    station_dg: np.ndarray | None = None
 
 
 def case_settings(case: str, **overrides) -> CaseSettings:
@@ -238,6 +265,8 @@ class DesignProblem:
         self._outputs_and_jacobian = _compiled_outputs_and_jacobian(settings, self._with_oaspl)
         self._details = None
         self._cache = _Cache()
+        self._station_rows = (_compiled_station_concavity(settings)
+                              if settings.concavity and settings.concavity_form == "stations" else None)
         self.num_evaluations = 0
         self.num_gradient_evaluations = 0
         initial = self._outputs(self._x0)
@@ -245,9 +274,15 @@ class DesignProblem:
         self.thrust_target = float(settings.thrust_target or self.initial_outputs["thrust"])
         self.oaspl_limit = (self.initial_outputs["oaspl"] - settings.oaspl_reduction_db) if settings.acoustic else None
         names, kinds = ["thrust"], ["eq"]
-        if settings.concavity:
+        if settings.concavity and settings.concavity_form == "ks":
             names += ["chord_concavity", "twist_concavity"]
             kinds += ["ineq", "ineq"]
+        elif settings.concavity:
+            # interior stations only: the end curvatures copy their neighbours' stencils, so
+            # their rows would duplicate others and make the constraint Jacobian rank deficient
+            interior = range(1, settings.num_stations - 1)
+            names += [f"chord_concavity[{i}]" for i in interior] + [f"twist_concavity[{i}]" for i in interior]
+            kinds += ["ineq"] * (2 * len(interior))
         if settings.acoustic:
             names.append("oaspl")
             kinds.append("ineq")
@@ -318,7 +353,10 @@ class DesignProblem:
             values, jac = np.asarray(values), np.asarray(jac)
             if not np.all(np.isfinite(values)) or not np.all(np.isfinite(jac)):
                 raise FloatingPointError(f"non-finite model output at x = {x.tolist()}: {values}")
-            self._cache = _Cache(x.copy(), values, jac)
+            station_g = station_dg = None
+            if self._station_rows is not None:
+                station_g, station_dg = (np.asarray(a) for a in self._station_rows(jnp.asarray(x)))
+            self._cache = _Cache(x.copy(), values, jac, station_g, station_dg)
             self.num_evaluations += 1
             self.num_gradient_evaluations += 1
         return self._cache.values, self._cache.jacobian
@@ -327,13 +365,18 @@ class DesignProblem:
         return self._evaluate_cached(x, need_jacobian=False)[0]
 
     # ---- objective and constraints -----------------------------------------------------
-    def _assemble(self, values, jac):
+    def _assemble(self, values, jac, station_g=None, station_dg=None):
         v = dict(zip(OUTPUT_NAMES, values))
         j = dict(zip(OUTPUT_NAMES, jac))
         f, df = -v["efficiency"], -j["efficiency"]
         g, dg = [], []
+        station = 0
         for name in self.constraint_names:
-            if name == "thrust":
+            if name.endswith("]"):  # a per-station concavity row, in constraint_names order
+                g.append(station_g[station])
+                dg.append(station_dg[station] if station_dg is not None else np.zeros(self.num_variables))
+                station += 1
+            elif name == "thrust":
                 g.append((v["thrust"] - self.thrust_target) / self.thrust_target)
                 dg.append(j["thrust"] / self.thrust_target)
             elif name == "chord_concavity":
@@ -351,7 +394,8 @@ class DesignProblem:
         """(f, g, df, dg): f scalar (minimized), g (m,), df (13,), dg (m, 13); df, dg None
         when ``gradients`` is False. Feasible: g == 0 ("eq"), g <= 0 ("ineq")."""
         values, jac = self._evaluate_cached(x, need_jacobian=gradients)
-        f, g, df, dg = self._assemble(values, jac)
+        c = self._cache
+        f, g, df, dg = self._assemble(values, jac, c.station_g, c.station_dg)
         return (f, g, df, dg) if gradients else (f, g, None, None)
 
     def traced_objective_and_constraints(self, x):
@@ -359,8 +403,14 @@ class DesignProblem:
         merit function (the augmented Lagrangian). Same definitions as above."""
         v = dict(zip(OUTPUT_NAMES, self._output_vector(x)))
         g = []
+        if self._station_rows is not None:
+            rows = _station_concavity_rows(_design_from_scaled(x, self.settings), self.settings)
+        station = 0
         for name in self.constraint_names:
-            if name == "thrust":
+            if name.endswith("]"):
+                g.append(rows[station])
+                station += 1
+            elif name == "thrust":
                 g.append((v["thrust"] - self.thrust_target) / self.thrust_target)
             elif name == "chord_concavity":
                 g.append(v["chord_curvature"])
@@ -378,7 +428,8 @@ class DesignProblem:
         if not self._with_oaspl:
             out["oaspl"] = self.oaspl(x) if self._report_oaspl else None
         design = self.design_from_x(x)
-        f, g, _, _ = self._assemble(values, np.zeros((len(values), self.num_variables)))
+        c = self._cache
+        f, g, _, _ = self._assemble(values, np.zeros((len(values), self.num_variables)), c.station_g)
         out.update(rpm=float(omega_to_rpm(design.omega)), omega=float(design.omega),
                    chord_cp=np.asarray(design.chord_cp).tolist(), twist_cp=np.asarray(design.twist_cp).tolist(),
                    objective=f, constraints=dict(zip(self.constraint_names, g.tolist())))

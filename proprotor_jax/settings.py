@@ -55,6 +55,11 @@ class CaseSettings:
     # "permissive" (shifted by ln(n)/rho; exact on plateaus, may admit curvature up to
     # ln(n)/rho of the wrong sign). See constraints.ks_max and experiments/results/case4/attempt1_conservative_ks/STATUS.md.
     ks_side: str = "conservative"
+    # how the concavity constraints enter: "ks" (docs/problem.md: one KS aggregate per curve)
+    # or "stations" (the unaggregated constraint: c'' <= 0 and theta'' >= 0 at each interior
+    # station, 2 x (num_stations - 2) rows). SLSQP linearizes a sharp KS badly where the
+    # extreme station switches; see problem.py and experiments/results/case4/STATUS.md.
+    concavity_form: str = "ks"
     # acoustics
     observer: tuple = STUDY_MICROPHONE  # m, rotor frame, position at t = 0
     observer_moves_with_rotor: bool = True
@@ -96,6 +101,8 @@ class CaseSettings:
             raise ValueError(f"observer must be 3 finite coordinates in metres, got {self.observer}")
         if self.ks_side not in ("conservative", "permissive"):
             raise ValueError(f"ks_side must be 'conservative' or 'permissive', got {self.ks_side!r}")
+        if self.concavity_form not in ("ks", "stations"):
+            raise ValueError(f"concavity_form must be 'ks' or 'stations', got {self.concavity_form!r}")
         if self.method not in ("slsqp", "auglag"):
             raise ValueError(f"method must be 'slsqp' or 'auglag', got {self.method!r}")
         if self.wing and self.model != "uvlm":

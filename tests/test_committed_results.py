@@ -78,3 +78,15 @@ def test_committed_result_reevaluates(path):
         assert min(d.values()) >= -STATIONARITY_ACCEPT
         np.testing.assert_allclose(list(d.values()), result["kkt"]["tie_check"]["one_sided_lagrangian_derivatives"],
                                    rtol=1e-6, atol=1e-9)
+    # the concavity the KS aggregates stand for, checked on the unaggregated curvatures: exact
+    # with ks_side = "conservative"; within ln(n)/rho of the wrong sign with "permissive"
+    if prob.settings.concavity:
+        from proprotor_jax.io.results import curvature_extremes
+
+        ext = curvature_extremes(prob, x)
+        slack = 0.0 if prob.settings.ks_side == "conservative" else np.log(prob.settings.num_stations) / prob.settings.ks_rho
+        print(f"  true curvature extremes: chord max {ext['chord_max']:.3e}, twist min {ext['twist_min']:.3e}")
+        assert ext["chord_max"] <= slack + FEASIBILITY_ACCEPT
+        assert ext["twist_min"] >= -slack - FEASIBILITY_ACCEPT
+        for key in ("chord_max", "twist_min"):
+            assert ext[key] == pytest.approx(result["curvature_extremes"][key], abs=1e-10), key

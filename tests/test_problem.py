@@ -99,6 +99,41 @@ def test_permissive_ks_admits_a_chord_plateau_on_the_bound():
         CaseSettings(ks_side="exact")
 
 
+def test_per_station_concavity_constraints_and_their_gradients():
+    """concavity_form = "stations": one row per interior station (the ends would duplicate
+    their neighbours), equal to the unaggregated curvatures, feasible on a plateau, and exact
+    gradients against central differences (step-size study), for SLSQP and for the traced
+    (auglag) path alike."""
+    from proprotor_jax.constraints import second_derivative
+    from proprotor_jax.geometry import BASELINE_CHORD, TIP_RADIUS, rotor_from_design
+
+    settings = CaseSettings(name="stations", concavity=True, concavity_form="stations", track_oaspl=False)
+    prob = DesignProblem(settings)
+    n = settings.num_stations
+    assert prob.constraint_names[0] == "thrust" and len(prob.constraint_names) == 1 + 2 * (n - 2)
+    assert prob.constraint_names[1] == "chord_concavity[1]" and prob.constraint_names[-1] == f"twist_concavity[{n - 2}]"
+    assert set(prob.constraint_kinds[1:]) == {"ineq"}
+    x = np.array([0.3, 0.7, 0.9, 0.95, 0.85, 0.5, 0.1, 0.6, 0.5, 0.4, 0.35, 0.3, 0.28])  # no ties
+    _, g, _, _ = prob.objective_and_constraints(x, gradients=False)
+    # independent recomputation from the rotor's stations (numpy second differences)
+    rotor = rotor_from_design(prob.design_from_x(x), num_stations=n)
+    r, c, t = (np.asarray(a) for a in (rotor.radii, rotor.chord, rotor.twist))
+    h0, h1 = r[1:-1] - r[:-2], r[2:] - r[1:-1]
+    d2 = lambda f: 2 * (f[:-2] / (h0 * (h0 + h1)) - f[1:-1] / (h0 * h1) + f[2:] / (h1 * (h0 + h1)))  # noqa: E731
+    np.testing.assert_allclose(g[1:n - 1], d2(c) * TIP_RADIUS**2 / BASELINE_CHORD, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(g[n - 1:], -d2(t) * TIP_RADIUS**2, rtol=1e-10, atol=1e-10)
+    assert np.asarray(second_derivative(c, r)).shape == (n,)
+    _, g_traced = prob.traced_objective_and_constraints(x)
+    np.testing.assert_allclose(np.asarray(g_traced), g, rtol=1e-12, atol=1e-12)
+    _fd_check(prob, x, 1e-6)
+    # the lattice's chord plateau on the 5 in bound: every chord row <= 0 (zero on the plateau)
+    plateau = np.array([0.3, 1.0, 1.0, 1.0, 0.85, 0.5, 0.0, 0.6, 0.5, 0.4, 0.35, 0.3, 0.28])
+    _, g, _, _ = prob.objective_and_constraints(plateau, gradients=False)
+    assert np.max(g[1:n - 1]) <= 1e-12 and np.min(np.abs(g[1:n - 1])) <= 1e-12
+    with pytest.raises(ValueError, match="concavity_form"):
+        CaseSettings(concavity_form="max")
+
+
 def test_one_compilation_serves_many_points(case1):
     before = case1._outputs_and_jacobian._cache_size()  # shared by every case-1 problem
     for s in np.linspace(0.1, 0.3, 4):

@@ -104,6 +104,10 @@ def plot_convergence(history, thrust_target, path, title="", constraint_names=()
     for name in ("chord_concavity", "twist_concavity"):
         if name in constraint_names:
             panels.append((f"{name} (KS, <= 0)", [h["constraints"][name] for h in history], name))
+        rows = [n for n in constraint_names if n.startswith(name + "[")]
+        if rows:  # per-station constraints: their maximum (the worst station) per iteration
+            panels.append((f"{name}\n(worst station, <= 0)",
+                           [max(h["constraints"][n] for n in rows) for h in history], name))
     panels.append(("KKT stationarity", [max(h["stationarity"], 1e-16) for h in history], "kkt"))
     fig, ax = plt.subplots(len(panels), 1, figsize=(7, 2.0 * len(panels)), sharex=True, constrained_layout=True)
     for a, (label, values, key) in zip(ax, panels):
