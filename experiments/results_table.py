@@ -44,6 +44,22 @@ def _arrow(result, key, fmt):
     return f"{fmt.format(a)} -> {fmt.format(b)}"
 
 
+def _grouped(names):
+    """Per-station constraint names folded per curve: chord_concavity[3], chord_concavity[4]
+    -> "chord_concavity at stations 3, 4"."""
+    out, stations = [], {}
+    for n in names:
+        if n.endswith("]") and "[" in n:
+            base, i = n[:-1].split("[")
+            if base not in stations:
+                stations[base] = []
+                out.append(base)
+            stations[base].append(i)
+        else:
+            out.append(n)
+    return [f"{n} at stations {', '.join(stations[n])}" if n in stations else n for n in out]
+
+
 def row(case: str) -> str:
     path = EXPERIMENTS / "results" / case / "result.json"
     if not path.is_file():
@@ -62,7 +78,7 @@ def row(case: str) -> str:
     r = json.loads(path.read_text())
     kkt = r["kkt"]
     bounds = kkt.get("active_bounds", {})
-    active = list(r.get("active_constraints", []))
+    active = _grouped(r.get("active_constraints", []))
     active += [f"x{i} lower" for i in bounds.get("lower", [])]
     active += [f"x{i} upper" for i in bounds.get("upper", [])]
     status = "converged" if r["success"] else "NOT converged"

@@ -58,3 +58,11 @@ def test_evaluate_prints_json_with_oaspl(case1_problem, tmp_path, capsys):
 def test_bad_config_exits_with_a_message(tmp_path, capsys):
     assert main(["evaluate", str(tmp_path / "missing.toml")]) == 2
     assert "config" in capsys.readouterr().err
+
+
+def test_station_constraint_names_fold_for_figures():
+    from proprotor_jax.plotting.design import fold_station_names
+
+    names = ["thrust"] + [f"chord_concavity[{i}]" for i in range(1, 19)] + [f"twist_concavity[{i}]" for i in range(1, 19)]
+    assert fold_station_names(names + ["oaspl"]) == ["thrust", "chord_concavity[1..18]", "twist_concavity[1..18]", "oaspl"]
+    assert fold_station_names(["thrust", "chord_concavity"]) == ["thrust", "chord_concavity"]

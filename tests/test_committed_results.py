@@ -78,13 +78,16 @@ def test_committed_result_reevaluates(path):
         assert min(d.values()) >= -STATIONARITY_ACCEPT
         np.testing.assert_allclose(list(d.values()), result["kkt"]["tie_check"]["one_sided_lagrangian_derivatives"],
                                    rtol=1e-6, atol=1e-9)
-    # the concavity the KS aggregates stand for, checked on the unaggregated curvatures: exact
-    # with ks_side = "conservative"; within ln(n)/rho of the wrong sign with "permissive"
-    if prob.settings.concavity:
+    # the concavity the constraints stand for, checked on the unaggregated curvatures: exact
+    # per station or with the conservative KS; within ln(n)/rho of the wrong sign with the
+    # permissive KS
+    s = prob.settings
+    if s.concavity:
         from proprotor_jax.io.results import curvature_extremes
 
         ext = curvature_extremes(prob, x)
-        slack = 0.0 if prob.settings.ks_side == "conservative" else np.log(prob.settings.num_stations) / prob.settings.ks_rho
+        exact = s.concavity_form == "stations" or s.ks_side == "conservative"
+        slack = 0.0 if exact else np.log(s.num_stations) / s.ks_rho
         print(f"  true curvature extremes: chord max {ext['chord_max']:.3e}, twist min {ext['twist_min']:.3e}")
         assert ext["chord_max"] <= slack + FEASIBILITY_ACCEPT
         assert ext["twist_min"] >= -slack - FEASIBILITY_ACCEPT

@@ -175,3 +175,47 @@ def test_one_sided_tie_check_matches_one_sided_differences(case1_problem):
         z = x.copy()
         z[2:4] = 0.5
         one_sided_tie_check(prob, z, lam)
+
+
+def test_one_sided_tie_check_prices_inequalities_only_toward_violation():
+    """With inequalities, D_i is the one-sided derivative of
+    Phi(z) = f + sum_eq lam g + sum_ineq lam max(0, g(z) - g(x)) along the inward move: an
+    active inequality that the move relaxes earns nothing (step-size study). Case 4's plateau:
+    chord control points 1-3 tied on the 5 in bound, per-station curvature rows active there."""
+    from proprotor_jax.optimizers.ties import one_sided_tie_check, tied_points_on_bounds
+
+    from proprotor_jax.settings import CaseSettings
+
+    prob = pj.DesignProblem(CaseSettings(name="plateau", concavity=True, concavity_form="stations",
+                                         track_oaspl=False))
+    x = np.array([0.3, 1.0, 1.0, 1.0, 0.85, 0.5, 0.1, 0.6, 0.5, 0.4, 0.35, 0.3, 0.28])
+    tied, on_bounds = tied_points_on_bounds(prob, x)
+    assert tied == [1, 2, 3] and on_bounds
+    m = len(prob.constraint_names)
+    lam = np.zeros(m)
+    lam[0] = -0.06                       # thrust (equality): any sign
+    lam[1:5] = [7e-5, 2e-5, 3e-5, 1e-5]  # the curvature rows of the plateau stations
+    d = one_sided_tie_check(prob, x, lam)
+    is_eq = np.array([k == "eq" for k in prob.constraint_kinds])
+    _, g0, _, _ = prob.objective_and_constraints(x, gradients=False)
+
+    def phi(z):
+        f, g, _, _ = prob.objective_and_constraints(z, gradients=False)
+        return f + np.sum(np.where(is_eq, lam * g, lam * np.maximum(g - g0, 0.0)))
+
+    phi0 = phi(x)
+    relaxed = 0
+    for i, d_i in d.items():
+        s = -1.0  # all three sit on the upper bound
+        errs = []
+        for h in (1e-4, 1e-5, 1e-6):
+            z = x.copy()
+            z[i] += s * h
+            errs.append(abs((phi(z) - phi0) / h - d_i))
+        _, _, _, dg = prob.objective_and_constraints(x + s * 1e-8 * np.eye(13)[i], gradients=True)
+        relaxed += int(np.any((s * np.asarray(dg)[1:5, i] < 0) & (lam[1:5] > 0)))
+        print(f"x{i}: D = {d_i:+.6e}, one-sided FD errors {errs}")
+        assert errs[-1] < 1e-5 * max(1.0, abs(d_i)) and errs[-1] < errs[0]
+    assert relaxed > 0  # the test exercises the relaxed-inequality branch
+    with pytest.raises(ValueError, match="multipliers"):
+        one_sided_tie_check(prob, x, -np.abs(lam) - 1e-3)

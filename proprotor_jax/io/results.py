@@ -54,8 +54,9 @@ def curvature_extremes(prob, x) -> dict:
 
     # the curvatures depend on the geometry only; thrust and torque are placeholders
     d = derived_outputs(prob.design_from_x(x), prob.settings, 1.0, 1.0, 0.0, details=True)
+    s = prob.settings
     return {"chord_max": float(np.max(d["chord_d2"])), "twist_min": float(np.min(d["twist_d2"])),
-            "ks_side": prob.settings.ks_side, "ks_rho": prob.settings.ks_rho}
+            "concavity_form": s.concavity_form, "ks_side": s.ks_side, "ks_rho": s.ks_rho}
 
 
 def write_result(path, record: dict) -> None:

@@ -55,14 +55,21 @@ def one_sided_tie_check(prob, x, multipliers, eps=1e-8):
     At a tie PCHIP's slope formula switches branch, and the exact gradient there is that of the
     branch the tie itself selects (zero slope change), which can differ from the derivative in
     the direction the point may actually move (inward from its bound). For each tied point i
-    with inward sign s_i (+1 off a lower bound, -1 off an upper bound) this returns
+    with inward sign s_i (+1 off a lower bound, -1 off an upper bound) this returns the
+    first-order change of the objective along the inward move, with the constraints priced by
+    their multipliers:
 
-        D_i = s_i * dL/dx_i,   L = f + multipliers . g,
+        D_i = s_i df/dx_i + sum_eq lam_j s_i dg_j/dx_i + sum_ineq lam_j max(0, s_i dg_j/dx_i),
 
-    with the gradient evaluated exactly at x + eps * s_i * e_i, i.e. on the smooth piece that
-    the inward move enters (error O(eps)). D_i >= 0 for all i: no single tied point can move
-    inward with a first-order gain, with the constraints held through their multipliers.
-    It checks the coordinate directions, not every combination of them.
+    with the derivatives evaluated exactly at x + eps * s_i * e_i, i.e. on the smooth piece that
+    the inward move enters (error O(eps)). An equality is held (its multiplier prices the
+    correction); an active inequality is priced only where the move pushes it toward violation.
+    Where the move relaxes it (s_i dg_j/dx_i < 0) it earns nothing: an inequality that becomes
+    inactive cannot pay for a worse objective, so counting its multiplier there (the plain
+    Lagrangian derivative) would call an optimum a failure (case 4: the hub chord point of a
+    plateau relaxes the curvature row that holds it at the tie). D_i >= 0 for all i: no single
+    tied point can move inward with a first-order gain. It checks the coordinate directions,
+    not every combination of them.
 
     Args:
         prob: a DesignProblem; x: (n,) scaled point; multipliers: (m,) constraint multipliers
@@ -72,6 +79,9 @@ def one_sided_tie_check(prob, x, multipliers, eps=1e-8):
     """
     x = np.asarray(x, dtype=np.float64)
     lam = np.asarray(multipliers, dtype=np.float64)
+    is_eq = np.array([k == "eq" for k in prob.constraint_kinds], dtype=bool)
+    if lam.shape != is_eq.shape or np.any(lam[~is_eq] < 0):
+        raise ValueError(f"multipliers must have shape {is_eq.shape} and be >= 0 on inequalities")
     tied, on_bounds = tied_points_on_bounds(prob, x)
     if not on_bounds:
         raise ValueError("one_sided_tie_check handles ties on bounds only; x has a tie off the bounds")
@@ -81,6 +91,7 @@ def one_sided_tie_check(prob, x, multipliers, eps=1e-8):
         probe = x.copy()
         probe[i] += s * eps
         _, _, df, dg = prob.objective_and_constraints(probe, gradients=True)
-        grad_l = np.asarray(df) + lam @ np.asarray(dg).reshape(len(lam), -1)
-        out[i] = float(s * grad_l[i])
+        move = s * np.asarray(dg).reshape(len(lam), -1)[:, i]  # constraint change per unit move
+        priced = np.where(is_eq, lam * move, lam * np.maximum(move, 0.0))
+        out[i] = float(s * np.asarray(df)[i] + np.sum(priced))
     return out

@@ -74,11 +74,27 @@ def plot_design_comparison(prob, x_initial, x_final, path, title=""):
                           colLabels=["", "initial", "optimized"], loc="center", cellLoc="center")
     table.scale(1.0, 1.6)
     summary.set_title(f"{prob.settings.name}: {prob.settings.model.upper()}, "
-                      f"constraints {', '.join(prob.constraint_names)}", fontsize=9)
+                      f"constraints {', '.join(fold_station_names(prob.constraint_names))}", fontsize=9)
     if title:
         fig.suptitle(title)
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def fold_station_names(names):
+    """Constraint names with per-station rows folded per curve: ("thrust",
+    "chord_concavity[1]", ..., "chord_concavity[18]") -> ["thrust", "chord_concavity[1..18]"]."""
+    out, seen = [], {}
+    for n in names:
+        if n.endswith("]") and "[" in n:
+            base, i = n[:-1].split("[")
+            if base not in seen:
+                seen[base] = [i, i]
+                out.append(base)
+            seen[base][1] = i
+        else:
+            out.append(n)
+    return [f"{n}[{seen[n][0]}..{seen[n][1]}]" if n in seen else n for n in out]
 
 
 def plot_convergence(history, thrust_target, path, title="", constraint_names=(), final_x=None):
