@@ -47,17 +47,9 @@ def _arrow(result, key, fmt):
 def _grouped(names):
     """Per-station constraint names folded per curve: chord_concavity[3], chord_concavity[4]
     -> "chord_concavity at stations 3, 4"."""
-    out, stations = [], {}
-    for n in names:
-        if n.endswith("]") and "[" in n:
-            base, i = n[:-1].split("[")
-            if base not in stations:
-                stations[base] = []
-                out.append(base)
-            stations[base].append(i)
-        else:
-            out.append(n)
-    return [f"{n} at stations {', '.join(stations[n])}" if n in stations else n for n in out]
+    from proprotor_jax.plotting.design import group_station_names
+
+    return [n if idx is None else f"{n} at stations {', '.join(idx)}" for n, idx in group_station_names(names)]
 
 
 def row(case: str) -> str:

@@ -81,20 +81,26 @@ def plot_design_comparison(prob, x_initial, x_final, path, title=""):
     plt.close(fig)
 
 
-def fold_station_names(names):
-    """Constraint names with per-station rows folded per curve: ("thrust",
-    "chord_concavity[1]", ..., "chord_concavity[18]") -> ["thrust", "chord_concavity[1..18]"]."""
-    out, seen = [], {}
+def group_station_names(names):
+    """[(name, None) or (curve, [station indices as str])] in first-seen order: per-station
+    constraint rows ("chord_concavity[3]") grouped under their curve, other names as they are."""
+    out, stations = [], {}
     for n in names:
         if n.endswith("]") and "[" in n:
             base, i = n[:-1].split("[")
-            if base not in seen:
-                seen[base] = [i, i]
-                out.append(base)
-            seen[base][1] = i
+            if base not in stations:
+                stations[base] = []
+                out.append((base, stations[base]))
+            stations[base].append(i)
         else:
-            out.append(n)
-    return [f"{n}[{seen[n][0]}..{seen[n][1]}]" if n in seen else n for n in out]
+            out.append((n, None))
+    return out
+
+
+def fold_station_names(names):
+    """Constraint names with per-station rows folded per curve: ("thrust",
+    "chord_concavity[1]", ..., "chord_concavity[18]") -> ["thrust", "chord_concavity[1..18]"]."""
+    return [n if idx is None else f"{n}[{idx[0]}..{idx[-1]}]" for n, idx in group_station_names(names)]
 
 
 def plot_convergence(history, thrust_target, path, title="", constraint_names=(), final_x=None):
