@@ -38,7 +38,8 @@ STUDY = {
 
 
 def _arrow(result, key, fmt):
-    a, b = result["initial"].get(key), result["final"].get(key)
+    # "before" is the reference design where a run was warm-started elsewhere (case 6)
+    a, b = (result.get("reference") or result["initial"]).get(key), result["final"].get(key)
     if a is None or b is None:
         return "-"
     return f"{fmt.format(a)} -> {fmt.format(b)}"

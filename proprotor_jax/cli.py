@@ -68,8 +68,14 @@ def _write_figures(prob, x, history, record, method, out: pathlib.Path):
     from .plotting.design import plot_convergence, plot_design_comparison
 
     s = prob.settings
-    plot_design_comparison(prob, prob.initial_point(), x, out / "design.png",
-                           title=f"{s.name} ({s.model}, {method}): eta {record['initial']['efficiency']:.4f}"
+    # a warm-started run is compared with its reference design (the problem's "before")
+    before, labels, start = record["initial"], ("initial", "optimized"), ""
+    x_before = prob.initial_point()
+    if prob.reference_point() is not None:
+        before, labels, x_before = record["reference"], ("reference", "optimized"), prob.reference_point()
+        start = f", started from {pathlib.Path(s.initial_design).parent.name}"
+    plot_design_comparison(prob, x_before, x, out / "design.png", labels=labels,
+                           title=f"{s.name} ({s.model}, {method}{start}): eta {before['efficiency']:.4f}"
                                  f" -> {record['final']['efficiency']:.4f}")
     plot_convergence(history, prob.thrust_target, out / "convergence.png", title=f"{s.name} convergence",
                      constraint_names=prob.constraint_names, final_x=x)

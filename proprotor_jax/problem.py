@@ -15,12 +15,13 @@ Objective and constraints (scipy's "ineq" is c >= 0; here, as in api.md, feasibl
 for "eq" and g <= 0 for "ineq"):
 
 * f = -efficiency.
-* thrust (eq): (T - T_target) / T_target; T_target is the initial design's thrust as the same
-  model predicts it, unless the case sets ``thrust_target``.
+* thrust (eq): (T - T_target) / T_target; T_target is the reference design's thrust as the
+  same model predicts it, unless the case sets ``thrust_target``. The reference design is the
+  initial design unless the case sets ``reference_design`` (a warm start from elsewhere).
 * chord_concavity (ineq, cases 4-6): KS_max over stations of c''(r) R_tip^2 / c_ref (c_ref =
   1.5 in) <= 0.
 * twist_concavity (ineq, cases 4-6): -KS_min over stations of theta''(r) R_tip^2 <= 0.
-* oaspl (ineq, cases 5-6): (OASPL - (OASPL_initial - 4 dB)) / 1 dB <= 0.
+* oaspl (ineq, cases 5-6): (OASPL - (OASPL_reference - 4 dB)) / 1 dB <= 0.
 
 With ``concavity_form = "stations"`` the two KS rows are replaced by the constraints they
 aggregate, one per interior station: chord_concavity[i] = c''(r_i) R_tip^2 / c_ref <= 0 and
@@ -271,8 +272,19 @@ class DesignProblem:
         self.num_gradient_evaluations = 0
         initial = self._outputs(self._x0)
         self.initial_outputs = dict(zip(OUTPUT_NAMES, initial.tolist()))
-        self.thrust_target = float(settings.thrust_target or self.initial_outputs["thrust"])
-        self.oaspl_limit = (self.initial_outputs["oaspl"] - settings.oaspl_reduction_db) if settings.acoustic else None
+        # the targets come from the reference design (default: the initial design), so a warm
+        # start changes where the optimizer begins, never the problem it solves
+        self._x_reference = None
+        self.reference_outputs = self.initial_outputs
+        if settings.reference_design is not None:
+            reference = _design_from_source(settings.reference_design, settings, "reference_design")
+            self._x_reference = self.x_from_design(reference)
+            if np.any(self._x_reference < -1e-12) or np.any(self._x_reference > 1 + 1e-12):
+                raise ValueError(f"reference_design lies outside the bounds (scaled x = {self._x_reference})")
+            self._x_reference = np.clip(self._x_reference, 0.0, 1.0)
+            self.reference_outputs = dict(zip(OUTPUT_NAMES, self._outputs(self._x_reference).tolist()))
+        self.thrust_target = float(settings.thrust_target or self.reference_outputs["thrust"])
+        self.oaspl_limit = (self.reference_outputs["oaspl"] - settings.oaspl_reduction_db) if settings.acoustic else None
         names, kinds = ["thrust"], ["eq"]
         if settings.concavity and settings.concavity_form == "ks":
             names += ["chord_concavity", "twist_concavity"]
@@ -311,6 +323,10 @@ class DesignProblem:
 
     def initial_point(self) -> np.ndarray:
         return self._x0.copy()
+
+    def reference_point(self) -> np.ndarray | None:
+        """Scaled x of the reference design, or None where the initial design is the reference."""
+        return None if self._x_reference is None else self._x_reference.copy()
 
     def physical_from_x(self, x) -> np.ndarray:
         """(13,) physical values: rpm, chord_cp [m], twist_cp [rad]."""
@@ -505,12 +521,18 @@ def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool):
 
 
 def _initial_design(settings: CaseSettings) -> Design:
-    if settings.initial_design == "baseline":
+    return _design_from_source(settings.initial_design, settings, "initial_design")
+
+
+def _design_from_source(source: str, settings: CaseSettings, argument: str) -> Design:
+    """"baseline" (the study's propeller at settings.initial_rpm) or the final design of a
+    result.json; ``argument`` names the setting in error messages."""
+    if source == "baseline":
         base = baseline_design()
         return Design(rpm_to_omega(settings.initial_rpm), base.chord_cp, base.twist_cp, base.cp_radii)
-    path = pathlib.Path(settings.initial_design)
+    path = pathlib.Path(source)
     if not path.is_file():
-        raise ValueError(f"initial_design: no result file at {str(path)!r}")
+        raise ValueError(f"{argument}: no result file at {str(path)!r}")
     final = json.loads(path.read_text())["final"]
     return Design(rpm_to_omega(final["rpm"]), final["chord_cp"], final["twist_cp"],
                   TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS))

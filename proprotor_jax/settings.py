@@ -40,6 +40,10 @@ class CaseSettings:
     # design parameterization and bounds (physical units)
     initial_rpm: float = BASELINE_RPM
     initial_design: str = "baseline"  # "baseline" or a path to a result.json whose final design starts
+    # the design whose outputs (same model, same settings) define the thrust target and the
+    # OASPL limit: None means the initial design; "baseline" or a result.json path lets a run
+    # start elsewhere (a warm start) while solving the study's problem unchanged
+    reference_design: str | None = None
     num_stations: int = 20
     rpm_bounds: tuple = (3000.0, 9000.0)
     chord_bounds: tuple = (1.0 * INCH, 5.0 * INCH)  # m
@@ -95,6 +99,10 @@ class CaseSettings:
             raise ValueError(f"initial_rpm {self.initial_rpm} is outside rpm_bounds {self.rpm_bounds}")
         if self.num_stations < 3:
             raise ValueError(f"num_stations must be >= 3, got {self.num_stations}")
+        for name in ("initial_design", "reference_design"):
+            v = getattr(self, name)
+            if not (isinstance(v, str) and v) and not (name == "reference_design" and v is None):
+                raise ValueError(f"{name} must be 'baseline' or a path to a result.json, got {v!r}")
         if self.thrust_target is not None and not self.thrust_target > 0:
             raise ValueError(f"thrust_target must be > 0 N, got {self.thrust_target}")
         if len(self.observer) != 3 or not all(math.isfinite(float(v)) for v in self.observer):
@@ -140,9 +148,10 @@ class CaseSettings:
         for key in ("rpm_bounds", "chord_bounds", "twist_bounds_deg", "observer"):
             if key in flat:
                 flat[key] = tuple(float(v) for v in flat[key])
-        init = flat.get("initial_design")
-        if init not in (None, "baseline"):
-            # relative paths in a config are relative to the config file
-            p = pathlib.Path(init)
-            flat["initial_design"] = str(p if p.is_absolute() else (path.parent / p).resolve())
+        for key in ("initial_design", "reference_design"):
+            design = flat.get(key)
+            if isinstance(design, str) and design != "baseline":
+                # relative paths in a config are relative to the config file
+                p = pathlib.Path(design)
+                flat[key] = str(p if p.is_absolute() else (path.parent / p).resolve())
         return cls(**flat)

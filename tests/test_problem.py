@@ -181,3 +181,24 @@ def test_result_file_roundtrip_as_initial_design(case1, tmp_path):
     np.testing.assert_allclose(case1.x_from_design(start), x, atol=1e-12)
     with pytest.raises(ValueError, match="initial_design"):
         _initial_design(CaseSettings(initial_design=str(tmp_path / "none.json")))
+
+
+def test_reference_design_sets_targets_of_a_warm_start(case1, tmp_path):
+    """A warm start (initial_design elsewhere, reference_design = "baseline") keeps the
+    baseline's thrust target: the start moves, the problem does not."""
+    x = np.clip(case1.initial_point() + 0.05, 0, 1)
+    d = case1.design_from_x(x)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps({"final": {"rpm": float(d.rpm), "chord_cp": np.asarray(d.chord_cp).tolist(),
+                                          "twist_cp": np.asarray(d.twist_cp).tolist()}}))
+    warm = DesignProblem(case1.settings.replace(initial_design=str(path), reference_design="baseline"))
+    np.testing.assert_allclose(warm.initial_point(), x, atol=1e-12)
+    np.testing.assert_allclose(warm.reference_point(), case1.initial_point(), atol=1e-12)
+    assert warm.thrust_target == pytest.approx(case1.thrust_target, rel=1e-12)
+    # the start's own thrust differs, so a target taken from it would have shown
+    assert abs(warm.initial_outputs["thrust"] - case1.thrust_target) > 1.0
+    assert case1.reference_point() is None
+    with pytest.raises(ValueError, match="reference_design"):
+        DesignProblem(case1.settings.replace(reference_design=str(tmp_path / "none.json")))
+    with pytest.raises(ValueError, match="reference_design"):
+        CaseSettings(reference_design="")

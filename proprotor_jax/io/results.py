@@ -34,6 +34,10 @@ def build_result_record(prob, res) -> dict:
         "wall_time_s": float(res.wall_time_s),
         "initial": initial,
         "final": final,
+        # the design whose outputs set the thrust target and OASPL limit, where it is not the
+        # initial design (a warm start); None otherwise
+        "reference": (None if prob.reference_point() is None else
+                      dict(prob.summary(prob.reference_point()), source=s.reference_design)),
         "thrust_target": prob.thrust_target,
         "oaspl_limit": prob.oaspl_limit if s.acoustic else None,
         "constraints": dict(zip(prob.constraint_names, np.asarray(g).tolist())),

@@ -17,13 +17,14 @@ from ..geometry import TIP_RADIUS  # noqa: E402
 INCH = 0.0254
 
 
-def plot_design_comparison(prob, x_initial, x_final, path, title=""):
+def plot_design_comparison(prob, x_initial, x_final, path, title="", labels=("initial", "optimized")):
     """The study's Figs. 3-7 for one case, initial (dashed) against optimized (solid):
 
     chord [in] and twist [deg] vs r/R_tip (splines and control points); normal and
     circumferential loading per blade [N/m]; local cl and cd; local angle of attack [deg]
     (BEMT: the converged inflow; UVLM: last-revolution means, alpha = cl_inc / (2 pi)); and a
-    panel with rpm, efficiency, thrust, torque and OASPL of both designs.
+    panel with rpm, efficiency, thrust, torque and OASPL of both designs. ``labels`` names the
+    two designs in legends and the table (a warm-started run compares its reference design).
     """
     di, df = prob.details(x_initial), prob.details(x_final)
     ei, ef = prob.evaluate(x_initial), prob.evaluate(x_final)
@@ -32,7 +33,7 @@ def plot_design_comparison(prob, x_initial, x_final, path, title=""):
     r_fine = np.linspace(float(des_i.cp_radii[0]), float(des_i.cp_radii[-1]), 200)
     from ..spline import pchip
 
-    for des, d, style, label in ((des_i, di, "--", "initial"), (des_f, df, "-", "optimized")):
+    for des, d, style, label in ((des_i, di, "--", labels[0]), (des_f, df, "-", labels[1])):
         cp_r = np.asarray(des.cp_radii) / TIP_RADIUS
         ax[0, 0].plot(r_fine / TIP_RADIUS, np.asarray(pchip(des.cp_radii, des.chord_cp, r_fine)) / INCH, style,
                       label=f"{label} ({float(des.rpm):.0f} rpm)")
@@ -71,7 +72,7 @@ def plot_design_comparison(prob, x_initial, x_final, path, title=""):
     summary = ax[3, 1]
     summary.axis("off")
     table = summary.table(cellText=[[name, fmt(ei[key], spec), fmt(ef[key], spec)] for name, key, spec in rows],
-                          colLabels=["", "initial", "optimized"], loc="center", cellLoc="center")
+                          colLabels=["", *labels], loc="center", cellLoc="center")
     table.scale(1.0, 1.6)
     summary.set_title(f"{prob.settings.name}: {prob.settings.model.upper()}, "
                       f"constraints {', '.join(fold_station_names(prob.constraint_names))}", fontsize=9)
