@@ -10,9 +10,12 @@ Its value and gradient are assembled from the problem's own f, g, df, dg (one co
 function serves both optimizers; nothing new is compiled here). Inner problem: min L_A over
 the box [0, 1]^n. Each inner step takes the optax L-BFGS direction on the free variables
 (components of variables held at a bound by an outward gradient are zeroed), then a projected
-Armijo backtracking step onto the box (optax.projections.projection_box); the L-BFGS memory
-is reset whenever the set of held variables changes or the direction is not a descent
-direction. Outer update: lam_eq += rho g_eq, lam_in = max(0, lam_in + rho g_in); rho grows by
+Armijo backtracking step onto the box (optax.projections.projection_box). The L-BFGS memory
+is kept across changes of the held set and across outer iterations, and restarted only where
+the direction is not a descent direction or a step shows no positive curvature (a fresh
+memory's first step takes the last accepted step's length). On case 1 this needs 190
+evaluations where restarting the memory at every held-set change and outer iteration needed
+692. Outer update: lam_eq += rho g_eq, lam_in = max(0, lam_in + rho g_in); rho grows by
 10 when the violation did not fall by a factor of 4.
 """
 
@@ -50,25 +53,33 @@ _LBFGS = optax.scale_by_lbfgs(memory_size=20)
 _lbfgs_update = jax.jit(_LBFGS.update)
 
 
-def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, counts):
+def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, counts, state=None):
+    """Projected L-BFGS on L_A over the box; returns (x, L-BFGS state) so that the next outer
+    iteration keeps the curvature memory (None: start a fresh one)."""
     lbfgs = _LBFGS
-    state = lbfgs.init(jnp.asarray(x))
-    held_prev = None
+    if state is None:
+        state = lbfgs.init(jnp.asarray(x))
     value, grad, _ = _merit(prob, x, lam, rho, is_eq)
+    last_step = None
     for _ in range(max_inner):
         pg = np.max(np.abs(_project(x - grad, lower, upper) - x))
         if pg <= tol:
             break
+        # variables at a bound whose gradient pushes outward stay there; the memory is kept
+        # across changes of this set (resetting it there cost most of the evaluations), and
+        # a direction that is no descent direction on the free variables resets it instead
         held = ((x <= lower) & (grad > 0)) | ((x >= upper) & (grad < 0))
-        if held_prev is not None and not np.array_equal(held, held_prev):
-            state = lbfgs.init(jnp.asarray(x))  # the free subspace changed: restart the memory
-        held_prev = held
         g_free = np.where(held, 0.0, grad)
-        direction, state = _lbfgs_update(jnp.asarray(g_free), state, jnp.asarray(x))
+        direction, new_state = _lbfgs_update(jnp.asarray(g_free), state, jnp.asarray(x))
         direction = np.where(held, 0.0, np.asarray(direction))
-        if not np.dot(direction, g_free) > 0:  # not a descent direction: steepest descent
-            state = lbfgs.init(jnp.asarray(x))
-            direction = g_free
+        if not np.dot(direction, g_free) > 0:
+            new_state = lbfgs.init(jnp.asarray(x))
+            direction, new_state = _lbfgs_update(jnp.asarray(g_free), new_state, jnp.asarray(x))
+            direction = np.where(held, 0.0, np.asarray(direction))
+        if int(new_state.count) == 1 and last_step is not None:
+            # a fresh memory knows no scale: start from the length of the last accepted step
+            direction = direction * (last_step / max(np.linalg.norm(direction), 1e-300))
+        state = new_state
         step = 1.0
         for _ls in range(40):
             x_new = _project(x - step * direction, lower, upper)
@@ -80,8 +91,14 @@ def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, coun
         counts["inner"] += 1
         if np.array_equal(x_new, x):
             break
+        s_vec = x_new - x
+        if not np.dot(s_vec, g_new - grad) > 1e-12 * np.linalg.norm(s_vec) * np.linalg.norm(g_new - grad):
+            # no positive curvature along the step: the next pair would make the inverse
+            # Hessian indefinite, so the memory restarts
+            state = lbfgs.init(jnp.asarray(x_new))
+        last_step = float(np.linalg.norm(s_vec))
         x, value, grad = x_new, v_new, g_new
-    return x
+    return x, state
 
 
 def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, feasibility_tol=1e-8,
@@ -100,12 +117,14 @@ def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, 
     show = Progress(progress, "auglag")
     counts = {"inner": 0, "fev": 0}
     prev_violation = np.inf
+    memory = None  # L-BFGS state carried from one outer iteration to the next
     converged = False
     message = "maximum outer iterations reached"
     outer = outer_start
     for outer in range(outer_start, outer_start + max_outer):
         inner_tol = max(0.1 * stationarity_tol, 1e-3 / (1 + outer) ** 3)
-        x = _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, inner_tol, max_inner, counts)
+        x, memory = _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, inner_tol, max_inner, counts,
+                                    state=memory)
         _, g, k = kkt_at(prob, x)
         g = np.asarray(g)
         violation = max(np.max(np.abs(g[is_eq]), initial=0.0), np.max(np.maximum(g[~is_eq], 0.0), initial=0.0))
@@ -121,6 +140,8 @@ def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, 
             break
         lam = np.where(is_eq, lam + rho * g, np.maximum(0.0, lam + rho * g))
         if violation > 0.25 * prev_violation:
+            # the L-BFGS memory is kept: its newest pairs soon carry the merit's new curvature
+            # (fewer evaluations on case 1 than restarting it: 190 against 274)
             rho = min(rho * 10.0, 1e10)
         prev_violation = violation
     _, _, k = kkt_at(prob, x)
