@@ -2,6 +2,8 @@
 inequality and a variable held at its upper bound, so each piece of the inner projected
 L-BFGS (bounds, memory kept across outer iterations) and the multiplier updates is exercised."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -36,6 +38,30 @@ class QuadraticProblem:
     def evaluate(self, x):
         return {"rpm": 0.0, "efficiency": 0.0, "thrust": 0.0, "oaspl": None}
 
+    # what pj.optimize needs beyond the optimizer itself
+    def initial_point(self):
+        return np.array([0.1, 0.9, 0.1])
+
+    def _check_x(self, x):
+        return np.asarray(x, float)
+
+
+class Crash(RuntimeError):
+    pass
+
+
+class CrashingProblem(QuadraticProblem):
+    """Raises after ``limit`` evaluations: a run killed inside an inner minimization."""
+
+    def __init__(self, limit):
+        super().__init__()
+        self.limit = limit
+
+    def objective_and_constraints(self, x, gradients=True):
+        if self.num_evaluations >= self.limit:
+            raise Crash
+        return super().objective_and_constraints(x, gradients)
+
 
 @pytest.mark.parametrize("start", [(0.1, 0.9, 0.1), (0.5, 0.0, 1.0), (1.0, 1.0, 1.0)])
 def test_auglag_finds_the_closed_form_kkt_point(start):
@@ -46,3 +72,34 @@ def test_auglag_finds_the_closed_form_kkt_point(start):
     assert res.kkt["feasibility"] <= 1e-8
     assert set(res.active_constraints) == {"sum", "order"}
     np.testing.assert_allclose(res.kkt["multipliers"], [0.2, 0.2], atol=1e-5)
+
+
+def test_auglag_resumes_inside_an_outer_iteration(tmp_path):
+    """Killed in the middle of the first inner minimization (before any history record), the
+    resumed run starts from the inner checkpoint, not from x0, and reaches the same point."""
+    import proprotor_jax as pj
+
+    reference = pj.optimize(QuadraticProblem(), method="auglag", progress=False)
+    history = tmp_path / "history.jsonl"
+    crashing = CrashingProblem(limit=6)
+    with pytest.raises(Crash):
+        pj.optimize(crashing, method="auglag", history_path=history, progress=False)
+    assert history.read_text() == ""  # nothing recorded yet: only the checkpoint can help
+    saved = pj.optimizers.InnerCheckpoint(tmp_path / "history.inner.json").read()
+    assert saved is not None and saved["outer"] == 0
+    assert not np.allclose(saved["x"], QuadraticProblem().initial_point())
+    resumed_problem = QuadraticProblem()
+    resumed = pj.optimize(resumed_problem, method="auglag", history_path=history, resume=True,
+                          progress=False)
+    assert resumed.success
+    np.testing.assert_allclose(resumed.x, reference.x, atol=1e-6)
+    # the evaluations before the crash are counted in the run's total
+    assert resumed.function_evaluations == resumed_problem.num_evaluations + saved["function_evaluations"]
+    # a fresh (not resumed) run discards a stale checkpoint at once, so a crash before its
+    # first inner step cannot leave a later --resume starting from another run's state
+    stale = tmp_path / "h2.inner.json"
+    stale.write_text(json.dumps(dict(saved, outer=99)))
+    with pytest.raises(Crash):
+        pj.optimize(CrashingProblem(limit=1), method="auglag", history_path=tmp_path / "h2.jsonl",
+                    progress=False)
+    assert not stale.exists()

@@ -8,7 +8,7 @@ import numpy as np
 
 from .auglag import run_auglag
 from .common import evaluations_before
-from .history import HistoryWriter, read_history
+from .history import HistoryWriter, InnerCheckpoint, read_history
 from .kkt import kkt_measures
 from .result import OptimizationResult
 from .slsqp import run_slsqp
@@ -54,8 +54,21 @@ def optimize(prob, method: str = "slsqp", x0=None, history_path=None, resume: bo
     if state is not None:
         # the record stores the multipliers used for that outer iteration; redo the update
         state = dict(state, outer=state["outer"] - 1)
+    # inside an outer iteration the inner minimization checkpoints its latest x beside the
+    # history; a checkpoint newer than the last record is where a resumed run starts
+    checkpoint = None
+    if history_path is not None:
+        checkpoint = InnerCheckpoint(pathlib.Path(history_path).with_suffix(".inner.json"))
+        saved = checkpoint.read() if resume else None
+        recorded_outer = int(last["outer"]) if last is not None and "outer" in last else 0
+        if saved is not None and int(saved["outer"]) >= recorded_outer:
+            x_start = prob._check_x(saved["x"])
+            state = {k: saved[k] for k in ("lam", "rho", "outer", "prev_violation")}
+            t_offset, evaluations_offset = float(saved["wall_time_s"]), int(saved["function_evaluations"])
+        elif not resume:
+            checkpoint.clear()
     return run_auglag(prob, x_start, history=writer, progress=progress, state=state, t_offset=t_offset,
-                      evaluations_offset=evaluations_offset, **opts)
+                      evaluations_offset=evaluations_offset, checkpoint=checkpoint, **opts)
 
 
 def _best_kkt_record(records, stationarity_tol, feasibility_tol):
@@ -75,4 +88,4 @@ def _best_kkt_record(records, stationarity_tol, feasibility_tol):
     return min((r for r in ok if r["objective"] <= best + 1e-10), key=lambda r: r["stationarity"])
 
 
-__all__ = ["optimize", "OptimizationResult", "HistoryWriter", "read_history", "kkt_measures"]
+__all__ = ["optimize", "OptimizationResult", "HistoryWriter", "InnerCheckpoint", "read_history", "kkt_measures"]

@@ -53,9 +53,11 @@ _LBFGS = optax.scale_by_lbfgs(memory_size=20)
 _lbfgs_update = jax.jit(_LBFGS.update)
 
 
-def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, counts, state=None):
+def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, counts, state=None,
+                    on_step=None):
     """Projected L-BFGS on L_A over the box; returns (x, L-BFGS state) so that the next outer
-    iteration keeps the curvature memory (None: start a fresh one)."""
+    iteration keeps the curvature memory (None: start a fresh one). ``on_step(x)`` is called
+    after every accepted step (the resumable checkpoint of a long inner minimization)."""
     lbfgs = _LBFGS
     if state is None:
         state = lbfgs.init(jnp.asarray(x))
@@ -98,13 +100,21 @@ def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, coun
             state = lbfgs.init(jnp.asarray(x_new))
         last_step = float(np.linalg.norm(s_vec))
         x, value, grad = x_new, v_new, g_new
+        if on_step is not None:
+            on_step(x)
     return x, state
 
 
 def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, feasibility_tol=1e-8,
                rho0=10.0, history=None, progress=True, state=None, t_offset=0.0,
-               evaluations_offset=0):
-    """Minimize with the augmented Lagrangian. ``state`` resumes (lam, rho, outer iteration)."""
+               evaluations_offset=0, checkpoint=None):
+    """Minimize with the augmented Lagrangian.
+
+    ``state`` resumes: {"lam", "rho", "outer" (0-based index of the outer iteration to run),
+    optionally "prev_violation"}. ``checkpoint`` (an object with ``write(dict)``, e.g.
+    history.InnerCheckpoint) receives that state plus x, the evaluation count and the wall
+    time after every accepted inner step, so a killed run resumes inside its outer iteration
+    (on the vortex lattice one outer iteration can take an hour)."""
     t0 = time.perf_counter() - t_offset
     offset = int(evaluations_offset) - int(prob.num_evaluations)  # counts of this run only
     is_eq = np.asarray([k == "eq" for k in prob.constraint_kinds])
@@ -116,15 +126,22 @@ def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, 
     x = np.clip(np.asarray(x0, float), lower, upper)
     show = Progress(progress, "auglag")
     counts = {"inner": 0, "fev": 0}
-    prev_violation = np.inf
+    prev_violation = np.inf if state is None else float(state.get("prev_violation", np.inf))
     memory = None  # L-BFGS state carried from one outer iteration to the next
     converged = False
     message = "maximum outer iterations reached"
     outer = outer_start
     for outer in range(outer_start, outer_start + max_outer):
         inner_tol = max(0.1 * stationarity_tol, 1e-3 / (1 + outer) ** 3)
+        on_step = None
+        if checkpoint is not None:
+            def on_step(x_now, outer=outer, lam=lam, rho=rho, prev=prev_violation):
+                checkpoint.write({"outer": outer, "lam": np.asarray(lam).tolist(), "rho": float(rho),
+                                  "prev_violation": float(prev), "x": np.asarray(x_now).tolist(),
+                                  "function_evaluations": int(prob.num_evaluations) + offset,
+                                  "wall_time_s": time.perf_counter() - t0})
         x, memory = _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, inner_tol, max_inner, counts,
-                                    state=memory)
+                                    state=memory, on_step=on_step)
         _, g, k = kkt_at(prob, x)
         g = np.asarray(g)
         violation = max(np.max(np.abs(g[is_eq]), initial=0.0), np.max(np.maximum(g[~is_eq], 0.0), initial=0.0))

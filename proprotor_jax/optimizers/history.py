@@ -49,3 +49,28 @@ def read_history(path) -> list[dict]:
         except json.JSONDecodeError:
             break
     return out
+
+
+class InnerCheckpoint:
+    """The latest state inside an optimizer iteration (one JSON object, replaced atomically on
+    each write), for optimizers whose iterations are long: the augmented Lagrangian's inner
+    minimization. ``read`` returns None when there is none or it is unreadable."""
+
+    def __init__(self, path):
+        self.path = pathlib.Path(path)
+
+    def write(self, state: dict) -> None:
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        tmp.write_text(json.dumps(state) + "\n")
+        os.replace(tmp, self.path)  # a crash leaves the old or the new checkpoint, never half of one
+
+    def read(self):
+        if not self.path.is_file():
+            return None
+        try:
+            return json.loads(self.path.read_text())
+        except json.JSONDecodeError:
+            return None
+
+    def clear(self) -> None:
+        self.path.unlink(missing_ok=True)
