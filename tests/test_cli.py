@@ -66,3 +66,25 @@ def test_station_constraint_names_fold_for_figures():
     names = ["thrust"] + [f"chord_concavity[{i}]" for i in range(1, 19)] + [f"twist_concavity[{i}]" for i in range(1, 19)]
     assert fold_station_names(names + ["oaspl"]) == ["thrust", "chord_concavity[1..18]", "twist_concavity[1..18]", "oaspl"]
     assert fold_station_names(["thrust", "chord_concavity"]) == ["thrust", "chord_concavity"]
+
+
+def test_optimize_warm_start_keeps_the_reference_targets(case1_problem, tmp_path, capsys):
+    """A config starting from another run's optimum with reference_design = "baseline" records
+    the baseline as its reference and compares the figure with it."""
+    start = EXPERIMENTS / "results" / "case1" / "result.json"
+    config = tmp_path / "case1_warm.toml"
+    text = (EXPERIMENTS / "case1.toml").read_text()
+    assert 'initial_design = "baseline"' in text
+    config.write_text(text.replace('initial_design = "baseline"',
+                                   f'initial_design = "{start}"\nreference_design = "baseline"'))
+    out = tmp_path / "warm"
+    main(["optimize", str(config), "--out", str(out), "--quiet", "--maxiter", "3"])
+    record = json.loads((out / "result.json").read_text())
+    committed = json.loads(start.read_text())
+    assert record["reference"]["source"] == "baseline"
+    assert record["reference"]["efficiency"] == pytest.approx(committed["initial"]["efficiency"], rel=1e-10)
+    assert record["thrust_target"] == pytest.approx(committed["thrust_target"], rel=1e-10)
+    assert record["initial"]["rpm"] == pytest.approx(committed["final"]["rpm"], rel=1e-10)
+    assert (out / "design.png").stat().st_size > 10_000
+    # a run that starts at its reference records none
+    assert committed.get("reference") is None
