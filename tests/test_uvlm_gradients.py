@@ -20,6 +20,15 @@ BASE = pj.baseline_design()
 CHORD = np.asarray(BASE.chord_cp) * np.array([0.8, 0.95, 1.05, 1.1, 1.0, 0.85])
 
 
+def _case6_wing(num_span=6, num_chord=2):
+    """The study's case-6 wing (problem.md: span 2 R, chord 0.919 R, 5 deg, on the -y side),
+    coarsely paneled."""
+    rt = float(BASE.cp_radii[-1])
+    return pj.uvlm.Wing.rectangle(span=2 * rt, chord=0.919 * rt, incidence=np.deg2rad(5.0),
+                                  tip_leading_edge=(rt / 4, 0.0, 0.0), side=-1, num_span=num_span,
+                                  num_chord=num_chord)
+
+
 def _make(num_stations, revs, spr, **kw):
     def f(x):
         d = pj.Design(omega=x[0], chord_cp=x[1:7], twist_cp=x[7:13], cp_radii=BASE.cp_radii)
@@ -54,6 +63,13 @@ def test_gradients_paper_size():
     _check(_make(20, 3, 20), 1e-5, (1e-5, 1e-6))
 
 
+def test_gradients_coarse_free_wake_with_wing():
+    """Case 6's path: rotor and wing solved together (no blade symmetry, wing wake, coupling
+    blocks per step)."""
+    _check(_make(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, wing=_case6_wing()), 1e-5,
+           (1e-4, 1e-5, 1e-6))
+
+
 def _make_oaspl(num_stations, revs, spr, **kw):
     from proprotor_jax.acoustics import unsteady_rotor_oaspl
 
@@ -83,6 +99,11 @@ def _check_oaspl(f, rtol, steps):
 
 def test_oaspl_gradient_coarse_free_wake():
     _check_oaspl(_make_oaspl(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5), 1e-5, (1e-4, 1e-5, 1e-6))
+
+
+def test_oaspl_gradient_coarse_free_wake_with_wing():
+    _check_oaspl(_make_oaspl(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, wing=_case6_wing()),
+                 1e-5, (1e-4, 1e-5, 1e-6))
 
 
 @pytest.mark.slow
