@@ -259,10 +259,10 @@ class DesignProblem:
         self._lower_phys, self._span_phys = _physical_bounds(settings)
         self._cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
         self._initial_design = initial_design if initial_design is not None else _initial_design(settings)
-        self._x0 = self.x_from_design(self._initial_design)
-        if np.any(self._x0 < -1e-12) or np.any(self._x0 > 1 + 1e-12):
-            raise ValueError(f"initial design lies outside the bounds (scaled x0 = {self._x0})")
-        self._x0 = np.clip(self._x0, 0.0, 1.0)
+        self._x0 = self._scaled_within_bounds(self._initial_design, "initial design")
+        # resolved before compilation so that a bad reference fails fast
+        self._x_reference = (None if settings.reference_design is None else self._scaled_within_bounds(
+            _design_from_source(settings.reference_design, settings, "reference_design"), "reference_design"))
         self._outputs_and_jacobian = _compiled_outputs_and_jacobian(settings, self._with_oaspl)
         self._details = None
         self._cache = _Cache()
@@ -274,15 +274,8 @@ class DesignProblem:
         self.initial_outputs = dict(zip(OUTPUT_NAMES, initial.tolist()))
         # the targets come from the reference design (default: the initial design), so a warm
         # start changes where the optimizer begins, never the problem it solves
-        self._x_reference = None
-        self.reference_outputs = self.initial_outputs
-        if settings.reference_design is not None:
-            reference = _design_from_source(settings.reference_design, settings, "reference_design")
-            self._x_reference = self.x_from_design(reference)
-            if np.any(self._x_reference < -1e-12) or np.any(self._x_reference > 1 + 1e-12):
-                raise ValueError(f"reference_design lies outside the bounds (scaled x = {self._x_reference})")
-            self._x_reference = np.clip(self._x_reference, 0.0, 1.0)
-            self.reference_outputs = dict(zip(OUTPUT_NAMES, self._outputs(self._x_reference).tolist()))
+        self.reference_outputs = (self.initial_outputs if self._x_reference is None else
+                                  dict(zip(OUTPUT_NAMES, self._outputs(self._x_reference).tolist())))
         self.thrust_target = float(settings.thrust_target or self.reference_outputs["thrust"])
         self.oaspl_limit = (self.reference_outputs["oaspl"] - settings.oaspl_reduction_db) if settings.acoustic else None
         names, kinds = ["thrust"], ["eq"]
@@ -323,6 +316,13 @@ class DesignProblem:
 
     def initial_point(self) -> np.ndarray:
         return self._x0.copy()
+
+    def _scaled_within_bounds(self, design, what: str) -> np.ndarray:
+        """Scaled x of a design, clipped to [0, 1] after a check that it lies within the bounds."""
+        x = self.x_from_design(design)
+        if np.any(x < -1e-12) or np.any(x > 1 + 1e-12):
+            raise ValueError(f"{what} lies outside the bounds (scaled x = {x})")
+        return np.clip(x, 0.0, 1.0)
 
     def reference_point(self) -> np.ndarray | None:
         """Scaled x of the reference design, or None where the initial design is the reference."""
