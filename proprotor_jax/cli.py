@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import pathlib
 import sys
 import time
@@ -51,9 +52,9 @@ def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
     different settings (a changed config would otherwise mix two problems in one history)."""
     import dataclasses
 
-    current = json.loads(json.dumps(dataclasses.asdict(settings)))  # tuples -> lists, as stored
+    current = _portable(json.loads(json.dumps(dataclasses.asdict(settings))), path.parent)  # tuples -> lists
     if resume and path.is_file():
-        stored = json.loads(path.read_text())
+        stored = _portable(json.loads(path.read_text()), path.parent)
         changed = sorted(k for k in set(stored) | set(current) if stored.get(k) != current.get(k))
         # the iteration limit and method may change between passes; the problem may not
         changed = [k for k in changed if k not in ("maxiter", "method")]
@@ -62,6 +63,16 @@ def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
                              f"with different settings for {changed}; move the folder aside or "
                              f"restore the config")
     path.write_text(json.dumps(current, indent=2) + "\n")
+
+
+def _portable(settings: dict, folder: pathlib.Path) -> dict:
+    """The settings with design-source paths relative to the results folder, so that a checkout
+    moved or cloned elsewhere can still resume its runs (older files stored absolute paths)."""
+    for key in ("initial_design", "reference_design"):
+        value = settings.get(key)
+        if isinstance(value, str) and pathlib.Path(value).is_absolute():
+            settings[key] = os.path.relpath(value, folder.resolve())
+    return settings
 
 
 def _write_figures(prob, x, history, record, method, out: pathlib.Path):

@@ -88,3 +88,31 @@ def test_optimize_warm_start_keeps_the_reference_targets(case1_problem, tmp_path
     assert (out / "design.png").stat().st_size > 10_000
     # a run that starts at its reference records none
     assert committed.get("reference") is None
+
+
+def test_resume_check_survives_a_moved_checkout(tmp_path):
+    """settings.json stores design-source paths relative to its folder: a results folder copied
+    with its checkout to another place resumes, while a different source file is refused."""
+    import dataclasses
+    import shutil
+
+    from proprotor_jax.cli import _check_resumed_settings
+    from proprotor_jax.problem import case_settings
+
+    base = case_settings("case1")
+    for checkout in ("a", "b"):
+        (tmp_path / checkout / "results" / "start").mkdir(parents=True)
+    source_a = tmp_path / "a" / "results" / "start" / "result.json"
+    settings_a = dataclasses.replace(base, initial_design=str(source_a))
+    stored = tmp_path / "a" / "results" / "run" / "settings.json"
+    stored.parent.mkdir()
+    _check_resumed_settings(settings_a, stored, resume=False)
+    assert json.loads(stored.read_text())["initial_design"] == "../start/result.json"
+
+    shutil.copytree(tmp_path / "a" / "results" / "run", tmp_path / "b" / "results" / "run")
+    moved = tmp_path / "b" / "results" / "run" / "settings.json"
+    settings_b = dataclasses.replace(base, initial_design=str(tmp_path / "b" / "results" / "start" / "result.json"))
+    _check_resumed_settings(settings_b, moved, resume=True)  # same problem, moved checkout
+    other = dataclasses.replace(base, initial_design=str(tmp_path / "b" / "results" / "other.json"))
+    with pytest.raises(ValueError, match="initial_design"):
+        _check_resumed_settings(other, moved, resume=True)
