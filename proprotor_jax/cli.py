@@ -55,6 +55,11 @@ def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
     current = _portable(json.loads(json.dumps(dataclasses.asdict(settings))), path.parent)  # tuples -> lists
     if resume and path.is_file():
         stored = _portable(json.loads(path.read_text()), path.parent)
+        # a setting added after the history was written counts as its default there
+        defaults = {f.name: f.default for f in dataclasses.fields(settings)
+                    if f.default is not dataclasses.MISSING}
+        stored = {**json.loads(json.dumps({k: defaults[k] for k in set(current) - set(stored)
+                                           if k in defaults})), **stored}
         changed = sorted(k for k in set(stored) | set(current) if stored.get(k) != current.get(k))
         # the iteration limit and method may change between passes; the problem may not
         changed = [k for k in changed if k not in ("maxiter", "method")]

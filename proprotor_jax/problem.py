@@ -125,7 +125,7 @@ def aerodynamics_and_noise(design: Design, settings: CaseSettings, with_oaspl: b
         sim = uvlm.simulate(rotor=rotor, wing=_case_wing(settings), v_inf=v_inf, omega=omega, air=air,
                             num_revolutions=settings.num_revolutions,
                             steps_per_revolution=settings.steps_per_revolution,
-                            num_chord=settings.num_chordwise_panels)
+                            num_chord=settings.num_chordwise_panels, wake_velocity=settings.wake_velocity)
         last = slice(-settings.steps_per_revolution, None)
         thrust = jnp.mean(sim.thrust[last])
         torque = jnp.mean(sim.torque[last])

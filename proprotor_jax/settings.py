@@ -76,6 +76,9 @@ class CaseSettings:
     num_chordwise_panels: int = 4
     wing: bool = False
     wing_side: int = -1
+    # wake convection: "full" induced velocity, or "axial" (its x component only, VSPAERO's
+    # robust rotor-wake option; see uvlm.simulate)
+    wake_velocity: str = "full"
     # optimizer
     method: str = "slsqp"
     maxiter: int = 300
@@ -115,6 +118,8 @@ class CaseSettings:
             raise ValueError(f"method must be 'slsqp' or 'auglag', got {self.method!r}")
         if self.wing and self.model != "uvlm":
             raise ValueError("wing = true needs model = 'uvlm'")
+        if self.wake_velocity not in ("full", "axial"):
+            raise ValueError(f"wake_velocity must be 'full' or 'axial', got {self.wake_velocity!r}")
         if self.wing_side not in (-1, 1):
             raise ValueError(f"wing_side must be -1 or +1, got {self.wing_side}")
 

@@ -113,6 +113,15 @@ def test_resume_check_survives_a_moved_checkout(tmp_path):
     moved = tmp_path / "b" / "results" / "run" / "settings.json"
     settings_b = dataclasses.replace(base, initial_design=str(tmp_path / "b" / "results" / "start" / "result.json"))
     _check_resumed_settings(settings_b, moved, resume=True)  # same problem, moved checkout
+    # a history written before a setting existed resumes when the setting keeps its default
+    older = json.loads(moved.read_text())
+    del older["wake_velocity"]
+    moved.write_text(json.dumps(older))
+    _check_resumed_settings(settings_b, moved, resume=True)
+    assert json.loads(moved.read_text())["wake_velocity"] == "full"
+    moved.write_text(json.dumps(older))
+    with pytest.raises(ValueError, match="wake_velocity"):
+        _check_resumed_settings(dataclasses.replace(settings_b, wake_velocity="axial"), moved, resume=True)
     other = dataclasses.replace(base, initial_design=str(tmp_path / "b" / "results" / "other.json"))
     with pytest.raises(ValueError, match="initial_design"):
         _check_resumed_settings(other, moved, resume=True)

@@ -166,6 +166,8 @@ def test_bad_input(case1, tmp_path):
         DesignProblem.from_case(str(tmp_path / "missing.toml"))
     with pytest.raises(ValueError, match="initial_rpm"):
         CaseSettings(initial_rpm=12000.0)
+    with pytest.raises(ValueError, match="wake_velocity"):
+        CaseSettings(wake_velocity="radial")
 
 
 def test_result_file_roundtrip_as_initial_design(case1, tmp_path):
