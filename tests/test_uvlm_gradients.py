@@ -101,9 +101,12 @@ def test_oaspl_gradient_coarse_free_wake():
     _check_oaspl(_make_oaspl(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5), 1e-5, (1e-4, 1e-5, 1e-6))
 
 
-def test_oaspl_gradient_coarse_free_wake_with_wing():
-    _check_oaspl(_make_oaspl(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, wing=_case6_wing()),
-                 1e-5, (1e-4, 1e-5, 1e-6))
+@pytest.mark.parametrize("wake_velocity", ["full", "axial"])
+def test_oaspl_gradient_coarse_free_wake_with_wing(wake_velocity):
+    """Case 6's acoustic path, with the full wake convection and with the axial option that
+    experiments/case6.toml uses."""
+    _check_oaspl(_make_oaspl(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, wing=_case6_wing(),
+                             wake_velocity=wake_velocity), 1e-5, (1e-4, 1e-5, 1e-6))
 
 
 @pytest.mark.slow
