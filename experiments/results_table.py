@@ -58,6 +58,13 @@ def row(case: str) -> str:
     if not path.is_file():
         history = path.parent / "history.jsonl"
         lines = history.read_text().splitlines() if history.is_file() else []
+        inner = path.parent / "history.inner.json"
+        if not lines and inner.is_file():
+            # an augmented-Lagrangian run still inside its first outer iteration
+            state = json.loads(inner.read_text())
+            return (f"| {case} | unfinished (inside outer iteration {state['outer'] + 1}) | | | | | | | "
+                    f"0 | {state['function_evaluations']} / {state['function_evaluations']} | "
+                    f"{state['wall_time_s']:.0f} s | {STUDY[case]} |")
         if not lines:
             return f"| {case} | not run | | | | | | | | | | {STUDY[case]} |"
         first, last = json.loads(lines[0]), json.loads(lines[-1])
