@@ -56,10 +56,8 @@ def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
     if resume and path.is_file():
         stored = _portable(json.loads(path.read_text()), path.parent)
         # a setting added after the history was written counts as its default there
-        defaults = {f.name: f.default for f in dataclasses.fields(settings)
-                    if f.default is not dataclasses.MISSING}
-        stored = {**json.loads(json.dumps({k: defaults[k] for k in set(current) - set(stored)
-                                           if k in defaults})), **stored}
+        defaults = json.loads(json.dumps(dataclasses.asdict(type(settings)())))
+        stored = {**{k: v for k, v in defaults.items() if k not in stored}, **stored}
         changed = sorted(k for k in set(stored) | set(current) if stored.get(k) != current.get(k))
         # the iteration limit and method may change between passes; the problem may not
         changed = [k for k in changed if k not in ("maxiter", "method")]
