@@ -17,31 +17,39 @@ ALPHA = np.deg2rad(1.0)
 _steady_cl = eqx.filter_jit(lambda w: pj.uvlm.steady_wing(w, 10.0)["lift_coefficient"])
 
 
-def _cla(ar, ns, nc, spacing):
+def _cla(ar, ns, nc, spacing, span_collocation="mapped"):
     w = pj.uvlm.Wing.rectangle(span=float(ar), chord=1.0, incidence=ALPHA, side=1, num_span=ns,
-                               num_chord=nc, spacing=spacing)
+                               num_chord=nc, spacing=spacing, span_collocation=span_collocation)
     return float(_steady_cl(w)) / np.sin(ALPHA)
+
+
+def _mesh_limit(tab, k):
+    """The reference lattice's mesh limit: Richardson extrapolation of its 80x10 and 160x16
+    columns, first order in the panel size (its 40x4 -> 80x10 -> 160x16 differences shrink
+    by a factor of about 2 per halving)."""
+    return 2.0 * tab["vlm_160x16"][k] - tab["vlm_80x10"][k]
 
 
 def test_steady_rectangular_wings_vs_reference_table(reference_dir):
     tab = read_csv(reference_dir / "uvlm" / "cla_rectangular_wings_numpy_vlm.csv")
-    rows = []
     for ar in (4, 8, 20):
         k = int(np.nonzero(tab["AR"] == ar)[0][0])
-        conv = tab["vlm_160x16"][k]
-        meshes = [(12, 2, "cosine"), (24, 4, "cosine"), (40, 4, "cosine")]
-        vals = [_cla(ar, *m) for m in meshes]
-        errs = [v / conv - 1 for v in vals]
-        rows.append((ar, vals, errs))
-        print(f"AR {ar}: converged (160x16) {conv:.4f}; " + "; ".join(
-            f"{m[0]}x{m[1]} {v:.4f} ({100 * e:+.2f} %)" for m, v, e in zip(meshes, vals, errs)))
-        # converging toward the table with refinement
+        limit = _mesh_limit(tab, k)
+        # the lattice as shipped: cosine spacing, collocation at the theta midpoints
+        meshes = [(12, 2), (24, 4), (48, 8)]
+        vals = [_cla(ar, ns, nc, "cosine") for ns, nc in meshes]
+        errs = [v / limit - 1 for v in vals]
+        # panel-midpoint collocation: the reference lattice's own discretization
+        mids = [_cla(ar, ns, nc, "cosine", "midpoint") for ns, nc in ((24, 4), (40, 4))]
+        print(f"AR {ar}: table 160x16 {tab['vlm_160x16'][k]:.4f}, its mesh limit {limit:.4f}; mapped: " + "; ".join(
+            f"{m[0]}x{m[1]} {v:.4f} ({100 * e:+.2f} %)" for m, v, e in zip(meshes, vals, errs))
+            + f"; midpoint 24x4 {mids[0]:.4f} ({100 * (mids[0] / limit - 1):+.2f} %)")
+        # within 2 % at 24x4 and converging with refinement
+        assert abs(errs[1]) < 0.02
         assert all(abs(errs[i + 1]) < abs(errs[i]) for i in range(len(errs) - 1))
-        # the independent horseshoe lattice at the same meshes (same discretization) agrees
-        np.testing.assert_allclose(vals[2], tab["vlm_40x4"][k], rtol=2e-4)
-        # within 2 % of the converged value at 40x4; at 24x4 the lattice itself is 1-2.5 % high
-        assert abs(errs[2]) < 0.02
-        assert abs(errs[1]) < (0.025 if ar == 4 else 0.02)
+        assert abs(errs[2]) < 0.002
+        # the independent horseshoe lattice at the same mesh and collocation agrees
+        np.testing.assert_allclose(mids[1], tab["vlm_40x4"][k], rtol=2e-4)
 
 
 @pytest.mark.slow
@@ -49,7 +57,7 @@ def test_steady_rectangular_wings_fine_mesh(reference_dir):
     tab = read_csv(reference_dir / "uvlm" / "cla_rectangular_wings_numpy_vlm.csv")
     for ar in (4, 8, 20):
         k = int(np.nonzero(tab["AR"] == ar)[0][0])
-        val = _cla(ar, 80, 10, "cosine")
+        val = _cla(ar, 80, 10, "cosine", "midpoint")
         print(f"AR {ar}: 80x10 {val:.4f} ({100 * (val / tab['vlm_160x16'][k] - 1):+.2f} % vs 160x16)")
         np.testing.assert_allclose(val, tab["vlm_80x10"][k], rtol=2e-4)
 

@@ -49,15 +49,23 @@ class SurfaceGeometry(NamedTuple):
     trailing_edge: jnp.ndarray
 
 
-def surface_from_panel_nodes(panel_nodes, te_offset) -> SurfaceGeometry:
+def surface_from_panel_nodes(panel_nodes, te_offset, span_weights=None) -> SurfaceGeometry:
     """Ring lattice from panel corners (..., m+1, n+1, 3) and the trailing-edge offset
-    vectors (..., n+1, 3) [m] of the last ring row's aft segment."""
+    vectors (..., n+1, 3) [m] of the last ring row's aft segment.
+
+    Collocation points lie at 3/4 of each panel's chord and, along the span, at the fraction
+    ``span_weights`` (n,) of the way from a panel's first to its second spanwise edge
+    (default 0.5, the midpoint)."""
     p = panel_nodes
     quarter = p[..., :-1, :, :] + 0.25 * (p[..., 1:, :, :] - p[..., :-1, :, :])
     te = p[..., -1:, :, :] + te_offset[..., None, :, :]
     ring = jnp.concatenate([quarter, te], axis=-3)
     three_q = p[..., :-1, :, :] + 0.75 * (p[..., 1:, :, :] - p[..., :-1, :, :])
-    colloc = 0.5 * (three_q[..., :, :-1, :] + three_q[..., :, 1:, :])
+    if span_weights is None:
+        colloc = 0.5 * (three_q[..., :, :-1, :] + three_q[..., :, 1:, :])
+    else:
+        w = jnp.asarray(span_weights)[:, None]
+        colloc = (1.0 - w) * three_q[..., :, :-1, :] + w * three_q[..., :, 1:, :]
     d1 = p[..., 1:, 1:, :] - p[..., :-1, :-1, :]
     d2 = p[..., :-1, 1:, :] - p[..., 1:, :-1, :]
     cr = jnp.cross(d1, d2)
@@ -135,7 +143,16 @@ class Wing(eqx.Module):
             free stream toward +x); the section rotates about its leading edge, the chord line
             lies in the x-z plane: LE -> TE direction (cos i, 0, -sin i).
         num_span, num_chord: panels along the span (whole wing) and along the chord (static).
-        spacing: "uniform" or "cosine" spanwise panel spacing (static).
+        spacing: "uniform" or "cosine" spanwise panel spacing (static). Cosine: the panel
+            edges lie at s = (1 - cos theta) / 2 of the span for equally spaced theta.
+        span_collocation: where the collocation points sit along the span (static):
+            "mapped" (default) at the midpoint of each panel in the spacing's own parameter
+            (theta for cosine spacing; the panel midpoint for uniform spacing), or
+            "midpoint" at the panel midpoint. With cosine spacing "mapped" converges much
+            faster: a flat AR-4 wing at 24 x 4 panels is within 0.1 % of the mesh limit
+            where "midpoint" is 2.9 % high (tests/test_uvlm_wing.py); it is the
+            spanwise collocation of the classical lifting-line / Lan quasi-vortex-lattice
+            placement. "midpoint" is kept to compare with lattices that use it.
         polar: section polar for the viscous strip correction (default NACA 0012).
     """
 
@@ -146,14 +163,17 @@ class Wing(eqx.Module):
     num_span: int = eqx.field(static=True)
     num_chord: int = eqx.field(static=True)
     spacing: str = eqx.field(static=True)
+    span_collocation: str = eqx.field(static=True)
 
     def __init__(self, leading_edges, chords, incidences, num_span=16, num_chord=4,
-                 spacing="uniform", polar=None):
+                 spacing="uniform", polar=None, span_collocation="mapped"):
         for name, v in (("num_span", num_span), ("num_chord", num_chord)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
         if spacing not in ("uniform", "cosine"):
             raise ValueError(f"spacing must be 'uniform' or 'cosine', got {spacing!r}")
+        if span_collocation not in ("mapped", "midpoint"):
+            raise ValueError(f"span_collocation must be 'mapped' or 'midpoint', got {span_collocation!r}")
         le = jnp.asarray(leading_edges, dtype=jnp.float64)
         ch = jnp.asarray(chords, dtype=jnp.float64)
         inc = jnp.asarray(incidences, dtype=jnp.float64)
@@ -182,13 +202,15 @@ class Wing(eqx.Module):
             raise ValueError(f"incidences must lie in (-pi/2, pi/2), got {inc_np}")
         self.leading_edges, self.chords, self.incidences = le, ch, inc
         self.num_span, self.num_chord, self.spacing = int(num_span), int(num_chord), spacing
+        self.span_collocation = span_collocation
         self.polar = naca0012() if polar is None else polar
         if not isinstance(self.polar, Polar):
             raise ValueError(f"polar must be a proprotor_jax.Polar, got {type(self.polar)}")
 
     @classmethod
     def rectangle(cls, span, chord, incidence, tip_leading_edge=(0.0, 0.0, 0.0), side=-1,
-                  num_span=16, num_chord=4, spacing="uniform", polar=None) -> "Wing":
+                  num_span=16, num_chord=4, spacing="uniform", polar=None,
+                  span_collocation="mapped") -> "Wing":
         """A flat rectangular wing of ``span`` [m] and ``chord`` [m] at ``incidence`` [rad],
         with one tip's leading edge at ``tip_leading_edge`` and the rest of the span on the
         ``side`` (-1: -y, +1: +y). The study's case-6 wing: span 2 R, chord 0.919 R, 5 deg,
@@ -204,13 +226,24 @@ class Wing(eqx.Module):
         root = tip + np.array([0.0, side * float(span), 0.0])
         return cls(leading_edges=np.stack([tip, root]), chords=[chord, chord],
                    incidences=[incidence, incidence], num_span=num_span, num_chord=num_chord,
-                   spacing=spacing, polar=polar)
+                   spacing=spacing, polar=polar, span_collocation=span_collocation)
+
+    def _span_map(self, t):
+        """Span fraction of the spacing parameter t in [0, 1]."""
+        return 0.5 * (1.0 - np.cos(np.pi * t)) if self.spacing == "cosine" else t
 
     def _span_fractions(self):
+        return self._span_map(np.linspace(0.0, 1.0, self.num_span + 1))
+
+    def collocation_span_weights(self):
+        """(num_span,) fraction of each panel's width at which its collocation points sit
+        (numpy; see ``span_collocation``)."""
+        if self.span_collocation == "midpoint":
+            return np.full(self.num_span, 0.5)
         t = np.linspace(0.0, 1.0, self.num_span + 1)
-        if self.spacing == "cosine":
-            t = 0.5 * (1.0 - np.cos(np.pi * t))
-        return t
+        edges = self._span_map(t)
+        mid = self._span_map(0.5 * (t[1:] + t[:-1]))
+        return (mid - edges[:-1]) / (edges[1:] - edges[:-1])
 
     def _section_values(self):
         """Leading edge, chord, incidence at the spanwise panel edges (piecewise linear in

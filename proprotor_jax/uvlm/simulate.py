@@ -411,7 +411,7 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
     if wing is not None:
         panel = wing.panel_nodes()
         offset = trailing_edge_offset * dt * v_inf * jnp.broadcast_to(X_HAT, panel[-1].shape)
-        ref = surface_from_panel_nodes(panel, offset)
+        ref = surface_from_panel_nodes(panel, offset, wing.collocation_span_weights())
         groups.append(WingGroup(ref, v_inf, wing.strip_properties(),
                                 lambda a, r: wing.polar(a, r), lambda r: wing.polar.max_lift(r), plunge))
         if rotor is None and initial_wake == "helix":
@@ -535,7 +535,7 @@ def steady_wing(wing: Wing, v_inf, air: Atmosphere | None = None, bound_core_rad
     _check_scalar(v_inf, "v_inf", lo=0.0)
     panel = wing.panel_nodes()
     te_vec = 0.25 * (panel[-1] - panel[-2])
-    ref = surface_from_panel_nodes(panel, te_vec)
+    ref = surface_from_panel_nodes(panel, te_vec, wing.collocation_span_weights())
     if bound_core_radius is None:
         bound_core_radius = 1e-6 * jnp.mean(wing.chords)
     core2 = jnp.asarray(bound_core_radius) ** 2
