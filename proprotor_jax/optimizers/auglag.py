@@ -8,15 +8,18 @@ Merit function (Rockafellar's form for inequalities), with g_eq = 0 and g_in <= 
 
 Its value and gradient are assembled from the problem's own f, g, df, dg (one compiled
 function serves both optimizers; nothing new is compiled here). Inner problem: min L_A over
-the box [0, 1]^n. Each inner step takes the optax L-BFGS direction on the free variables
-(components of variables held at a bound by an outward gradient are zeroed), then a projected
-Armijo backtracking step onto the box (optax.projections.projection_box). The L-BFGS memory
-is kept across changes of the held set and across outer iterations, and restarted only where
-the direction is not a descent direction or a step shows no positive curvature (a fresh
-memory's first step takes the last accepted step's length). On case 1 this needs 190
-evaluations where restarting the memory at every held-set change and outer iteration needed
-692. Outer update: lam_eq += rho g_eq, lam_in = max(0, lam_in + rho g_in); rho grows by
-10 when the violation did not fall by a factor of 4.
+the box [0, 1]^n, by projected L-BFGS. Variables at a bound whose gradient pushes outward are
+held; the direction is optax's L-BFGS two-loop recursion (``optax.scale_by_lbfgs``) over the
+stored secant pairs restricted to the free variables, then a projected Armijo backtracking
+step onto the box (``optax.projections.projection_box``). The pairs are the merit's true
+(step, gradient change) pairs, kept across changes of the held set and across outer
+iterations; a pair without positive curvature is skipped. Restricting true pairs, rather than
+storing pairs of the masked gradient, matters: a variable that becomes held makes the masked
+gradient jump, and that jump entered the curvature memory as if it were curvature (case 1:
+162 evaluations against 190; case 2 on a coarse lattice: see
+experiments/results/case2_auglag/STATUS.md). Outer update: lam_eq += rho g_eq,
+lam_in = max(0, lam_in + rho g_in); rho grows by 10 when the violation did not fall by a
+factor of 4.
 """
 
 from __future__ import annotations
@@ -49,39 +52,71 @@ def _project(x, lower, upper):
 
 
 # small jitted pieces: eager optax calls would cost far more than the BEMT evaluations
-_LBFGS = optax.scale_by_lbfgs(memory_size=20)
+_MEMORY = 20
+_LBFGS = optax.scale_by_lbfgs(memory_size=_MEMORY)
 _lbfgs_update = jax.jit(_LBFGS.update)
+
+
+def _reduced_lbfgs_direction(g_free, free, pairs, x):
+    """L-BFGS direction on the free variables: optax's two-loop recursion over the secant
+    pairs restricted to the free components.
+
+    ``pairs`` holds the true (s, y) pairs of the merit (full gradients), oldest first. A pair
+    restricted to the free variables is an exact secant pair of the free block of the Hessian
+    whenever the held variables did not move along it, so the restriction keeps the curvature
+    learned before a bound became active (masking the gradient before storing it would mix
+    the jump of a newly held component into y). Restricted pairs without positive curvature
+    are left out. Returns (direction, number of pairs used)."""
+    usable = []
+    for s, y in pairs:
+        s_f, y_f = s * free, y * free
+        sy = float(np.dot(s_f, y_f))
+        if sy > 1e-10 * np.linalg.norm(s_f) * np.linalg.norm(y_f):
+            usable.append((s_f, y_f, 1.0 / sy))
+    usable = usable[-_MEMORY:]
+    k = len(usable)
+    n = x.size
+    s_mem, y_mem, w_mem = np.zeros((_MEMORY, n)), np.zeros((_MEMORY, n)), np.zeros(_MEMORY)
+    for i, (s_f, y_f, w) in enumerate(usable[:-1]):
+        s_mem[i], y_mem[i], w_mem[i] = s_f, y_f, w
+    # optax inserts the pair (x - state.params, g - state.updates) at slot count - 1 and then
+    # runs the recursion, newest pair first: hand it the newest restricted pair that way
+    s_new, y_new = (usable[-1][0], usable[-1][1]) if k else (np.zeros(n), np.zeros(n))
+    state = optax.ScaleByLBFGSState(
+        count=jnp.asarray(k, dtype=jnp.int32), params=jnp.asarray(x - s_new),
+        updates=jnp.asarray(g_free - y_new), diff_params_memory=jnp.asarray(s_mem),
+        diff_updates_memory=jnp.asarray(y_mem), weights_memory=jnp.asarray(w_mem))
+    direction, _ = _lbfgs_update(jnp.asarray(g_free), state, jnp.asarray(x))
+    return np.where(free, np.asarray(direction), 0.0), k
 
 
 def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, counts, state=None,
                     on_step=None):
-    """Projected L-BFGS on L_A over the box; returns (x, L-BFGS state) so that the next outer
-    iteration keeps the curvature memory (None: start a fresh one). ``on_step(x)`` is called
-    after every accepted step (the resumable checkpoint of a long inner minimization)."""
-    lbfgs = _LBFGS
-    if state is None:
-        state = lbfgs.init(jnp.asarray(x))
+    """Projected L-BFGS on L_A over the box; returns (x, secant pairs) so that the next outer
+    iteration keeps the curvature memory (``state`` None: start with none). ``on_step(x)`` is
+    called after every accepted step (the resumable checkpoint of a long inner
+    minimization)."""
+    pairs = [] if state is None else list(state)
     value, grad, _ = _merit(prob, x, lam, rho, is_eq)
     last_step = None
     for _ in range(max_inner):
         pg = np.max(np.abs(_project(x - grad, lower, upper) - x))
         if pg <= tol:
             break
-        # variables at a bound whose gradient pushes outward stay there; the memory is kept
-        # across changes of this set (resetting it there cost most of the evaluations), and
-        # a direction that is no descent direction on the free variables resets it instead
+        # variables at a bound whose gradient pushes outward stay there
         held = ((x <= lower) & (grad > 0)) | ((x >= upper) & (grad < 0))
+        free = ~held
         g_free = np.where(held, 0.0, grad)
-        direction, new_state = _lbfgs_update(jnp.asarray(g_free), state, jnp.asarray(x))
-        direction = np.where(held, 0.0, np.asarray(direction))
+        direction, used = _reduced_lbfgs_direction(g_free, free, pairs, x)
         if not np.dot(direction, g_free) > 0:
-            new_state = lbfgs.init(jnp.asarray(x))
-            direction, new_state = _lbfgs_update(jnp.asarray(g_free), new_state, jnp.asarray(x))
-            direction = np.where(held, 0.0, np.asarray(direction))
-        if int(new_state.count) == 1 and last_step is not None:
-            # a fresh memory knows no scale: start from the length of the last accepted step
+            # no descent direction from the memory (positive pairs rule it out, round-off
+            # does not): forget the memory
+            pairs = []
+            direction, used = _reduced_lbfgs_direction(g_free, free, pairs, x)
+        if used == 0 and last_step is not None:
+            # without curvature pairs the step has no scale: take the last accepted step's
+            # length (optax's first-step rule, a step of at most 1, applies only at the start)
             direction = direction * (last_step / max(np.linalg.norm(direction), 1e-300))
-        state = new_state
         step = 1.0
         for _ls in range(40):
             x_new = _project(x - step * direction, lower, upper)
@@ -93,16 +128,15 @@ def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, coun
         counts["inner"] += 1
         if np.array_equal(x_new, x):
             break
-        s_vec = x_new - x
-        if not np.dot(s_vec, g_new - grad) > 1e-12 * np.linalg.norm(s_vec) * np.linalg.norm(g_new - grad):
-            # no positive curvature along the step: the next pair would make the inverse
-            # Hessian indefinite, so the memory restarts
-            state = lbfgs.init(jnp.asarray(x_new))
+        s_vec, y_vec = x_new - x, g_new - grad
+        # a pair without positive curvature would make the inverse Hessian indefinite: skip it
+        if np.dot(s_vec, y_vec) > 1e-12 * np.linalg.norm(s_vec) * np.linalg.norm(y_vec):
+            pairs = (pairs + [(s_vec, y_vec)])[-4 * _MEMORY:]
         last_step = float(np.linalg.norm(s_vec))
         x, value, grad = x_new, v_new, g_new
         if on_step is not None:
             on_step(x)
-    return x, state
+    return x, pairs
 
 
 def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, feasibility_tol=1e-8,
@@ -127,7 +161,7 @@ def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, 
     show = Progress(progress, "auglag")
     counts = {"inner": 0, "fev": 0}
     prev_violation = np.inf if state is None else float(state.get("prev_violation", np.inf))
-    memory = None  # L-BFGS state carried from one outer iteration to the next
+    memory = None  # L-BFGS secant pairs carried from one outer iteration to the next
     converged = False
     message = "maximum outer iterations reached"
     outer = outer_start
