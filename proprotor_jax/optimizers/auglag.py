@@ -24,6 +24,7 @@ factor of 4.
 
 from __future__ import annotations
 
+import sys
 import time
 
 import jax
@@ -91,16 +92,18 @@ def _reduced_lbfgs_direction(g_free, free, pairs, x):
 
 
 def _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, tol, max_inner, counts, state=None,
-                    on_step=None):
+                    on_step=None, report=None):
     """Projected L-BFGS on L_A over the box; returns (x, secant pairs) so that the next outer
     iteration keeps the curvature memory (``state`` None: start with none). ``on_step(x)`` is
     called after every accepted step (the resumable checkpoint of a long inner
-    minimization)."""
+    minimization); ``report(value, pg)`` before every step (progress of a long one)."""
     pairs = [] if state is None else list(state)
     value, grad, _ = _merit(prob, x, lam, rho, is_eq)
     last_step = None
     for _ in range(max_inner):
         pg = np.max(np.abs(_project(x - grad, lower, upper) - x))
+        if report is not None:
+            report(value, pg)
         if pg <= tol:
             break
         # variables at a bound whose gradient pushes outward stay there
@@ -174,8 +177,17 @@ def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, 
                                   "prev_violation": float(prev), "x": np.asarray(x_now).tolist(),
                                   "function_evaluations": int(prob.num_evaluations) + offset,
                                   "wall_time_s": time.perf_counter() - t0})
+        report = None
+        if progress:
+            def report(value, pg, outer=outer, inner_start=counts["inner"], tol=inner_tol):
+                # every 10th inner step: an outer iteration on the vortex lattice takes an hour
+                done = counts["inner"] - inner_start
+                if done % 10 == 0 and done > 0:
+                    print(f"[auglag]   outer {outer + 1} inner {done:4d}: merit {value:.10f}, projected "
+                          f"gradient {pg:.2e} (tolerance {tol:.1e}), evaluations "
+                          f"{int(prob.num_evaluations) + offset}", file=sys.stderr, flush=True)
         x, memory = _minimize_inner(prob, x, lam, rho, is_eq, lower, upper, inner_tol, max_inner, counts,
-                                    state=memory, on_step=on_step)
+                                    state=memory, on_step=on_step, report=report)
         _, g, k = kkt_at(prob, x)
         g = np.asarray(g)
         violation = max(np.max(np.abs(g[is_eq]), initial=0.0), np.max(np.maximum(g[~is_eq], 0.0), initial=0.0))
