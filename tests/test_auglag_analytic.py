@@ -103,3 +103,24 @@ def test_auglag_resumes_inside_an_outer_iteration(tmp_path):
         pj.optimize(CrashingProblem(limit=1), method="auglag", history_path=tmp_path / "h2.jsonl",
                     progress=False)
     assert not stale.exists()
+
+
+def test_reduced_lbfgs_direction_is_newton_on_the_free_variables():
+    """On a diagonal quadratic, exact secant pairs along the axes make L-BFGS's inverse exact:
+    the direction restricted to the free variables is H_FF^-1 g_F, zero on the held one. A
+    pair along the held variable must drop out (restricted, it carries no free curvature)."""
+    from proprotor_jax.optimizers.auglag import _reduced_lbfgs_direction
+
+    d = np.array([2.0, 5.0, 0.5, 8.0])  # Hessian diagonal
+    pairs = [(e, d * e) for e in np.eye(4)[[2, 0, 3, 1]]]  # (s, y = H s), axis 2 first
+    x = np.full(4, 0.5)
+    g = np.array([1.0, -2.0, 3.0, 0.4])
+    free = np.array([True, True, False, True])
+    direction, used = _reduced_lbfgs_direction(np.where(free, g, 0.0), free, pairs, x)
+    assert used == 3
+    np.testing.assert_allclose(direction, np.where(free, g / d, 0.0), rtol=1e-12, atol=1e-15)
+    # no pairs: the first-step rule of optax (gradient scaled to a step of at most 1)
+    direction, used = _reduced_lbfgs_direction(np.where(free, g, 0.0), free, [], x)
+    gf = np.where(free, g, 0.0)
+    assert used == 0
+    np.testing.assert_allclose(direction, gf * min(1.0, 1.0 / np.linalg.norm(gf)), rtol=1e-12)
