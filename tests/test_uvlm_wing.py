@@ -199,3 +199,62 @@ def test_plunging_wing_vs_theodorsen(reference_dir):
               f"phase difference {dphase:+.2f} deg")
         assert abs(ratio - 1) < 0.05
         assert abs(np.radians(dphase)) < 0.05 * abs(np.angle(ref))
+
+
+def _half_and_full(num_half=6, incidence=np.deg2rad(5.0)):
+    full = pj.uvlm.Wing.rectangle(span=6.0, chord=1.0, incidence=incidence, tip_leading_edge=(0, -3.0, 0),
+                                  side=1, num_span=2 * num_half, num_chord=3)
+    half = pj.uvlm.Wing.rectangle(span=3.0, chord=1.0, incidence=incidence, tip_leading_edge=(0, 3.0, 0),
+                                  side=-1, num_span=num_half, num_chord=3, symmetric=True)
+    return full, half
+
+
+def test_symmetric_half_wing_equals_the_full_wing():
+    """The mirrored half lattice (images about y = 0) reproduces the full lattice: steady
+    lift and induced drag, and a free-wake impulsive start (every step, and the strip forces
+    of the modelled half)."""
+    full, half = _half_and_full()
+    assert half.mirror_column == 0
+    st = [eqx.filter_jit(lambda w: pj.uvlm.steady_wing(w, 10.0, wake_length=6000.0))(w) for w in (full, half)]
+    for key in ("lift_coefficient", "induced_drag_coefficient"):
+        np.testing.assert_allclose(float(st[1][key]), float(st[0][key]), rtol=1e-12)
+    kw = dict(v_inf=10.0, num_steps=16, dt=1.0 / 160.0, corrections=pj.uvlm.Corrections.none())
+    sims = [eqx.filter_jit(lambda w: pj.uvlm.simulate(wing=w, **kw))(w) for w in (full, half)]
+    np.testing.assert_allclose(sims[1].wing_lift_coefficient, sims[0].wing_lift_coefficient, rtol=1e-11)
+    np.testing.assert_allclose(sims[1].wing_drag_coefficient, sims[0].wing_drag_coefficient, rtol=1e-10)
+    # the half spans y in [0, 3]: strips 6..11 of the full wing
+    np.testing.assert_allclose(sims[1].wing_strip_force, sims[0].wing_strip_force[:, 6:], rtol=1e-10,
+                               atol=1e-12 * float(np.abs(sims[0].wing_strip_force).max()))
+    print(f"free-wake CL at step 16: full {float(sims[0].wing_lift_coefficient[-1]):.12f}, "
+          f"half + mirror {float(sims[1].wing_lift_coefficient[-1]):.12f}")
+
+
+def test_symmetric_wing_lift_gradient_vs_central_differences():
+    """d CL / d incidence of the mirrored steady lattice vs central FD (step-size study)."""
+    @jax.jit
+    def cl(inc):
+        _, half = _half_and_full(incidence=inc)
+        return pj.uvlm.steady_wing(half, 10.0, wake_length=600.0)["lift_coefficient"]
+
+    x0 = 0.07
+    exact = float(jax.jit(jax.grad(cl))(x0))
+    errs = []
+    for h in (1e-2, 3e-3, 1e-3):
+        fd = (float(cl(x0 + h)) - float(cl(x0 - h))) / (2 * h)
+        errs.append(abs(fd / exact - 1))
+    print(f"d CL/d incidence {exact:.10f}; FD rel. errors at h = 1e-2, 3e-3, 1e-3: {errs}")
+    assert errs[1] < 0.2 * errs[0]  # truncation error falls as h^2
+    assert min(errs) < 1e-6
+
+
+def test_symmetric_wing_bad_input():
+    with pytest.raises(ValueError, match="end section on y = 0"):
+        pj.uvlm.Wing.rectangle(span=2.0, chord=0.5, incidence=0.0, tip_leading_edge=(0, 3.0, 0), side=-1,
+                               symmetric=True)
+    with pytest.raises(ValueError, match="one side of y = 0"):
+        pj.uvlm.Wing.rectangle(span=4.0, chord=0.5, incidence=0.0, tip_leading_edge=(0, 2.0, 0), side=-1,
+                               symmetric=True)
+    _, half = _half_and_full()
+    with pytest.raises(ValueError, match="symmetric"):
+        pj.uvlm.simulate(rotor=pj.rotor_from_design(pj.baseline_design(), num_stations=6), wing=half,
+                         v_inf=37.4, omega=700.0, num_revolutions=1, steps_per_revolution=8)

@@ -65,8 +65,12 @@ class Segments(NamedTuple):
         )
 
     def rotated(self, rotation):
-        """Segments rotated by the (3, 3) matrix ``rotation`` (points map p -> R p)."""
-        return Segments(self.a @ rotation.T, self.b @ rotation.T, self.gamma, self.core2)
+        """The image of the segments under the orthogonal (3, 3) matrix ``rotation`` (points
+        map p -> R p). A reflection (det R = -1) also flips the circulation: the velocity is a
+        true vector, Biot-Savart's dl x r a pseudo-vector, so the mirror image of a vortex
+        turns the other way."""
+        sign = jnp.linalg.det(rotation)
+        return Segments(self.a @ rotation.T, self.b @ rotation.T, self.gamma * sign, self.core2)
 
     @property
     def size(self) -> int:

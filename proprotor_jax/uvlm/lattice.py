@@ -154,6 +154,12 @@ class Wing(eqx.Module):
             spanwise collocation of the classical lifting-line / Lan quasi-vortex-lattice
             placement. "midpoint" is kept to compare with lattices that use it.
         polar: section polar for the viscous strip correction (default NACA 0012).
+        symmetric: the sections describe one half of a wing mirrored about the plane y = 0
+            (static): they lie on one side of it with an end section on it. The lattice, its
+            wake and the loads are those of the modelled half; the mirror half enters as
+            image vortices, so a run costs about half that of the full lattice. Lift and drag
+            coefficients are the whole wing's (the half's forces over the half's area). Not
+            with a rotor (the rotor's flow has no mirror symmetry).
     """
 
     leading_edges: jnp.ndarray
@@ -164,9 +170,11 @@ class Wing(eqx.Module):
     num_chord: int = eqx.field(static=True)
     spacing: str = eqx.field(static=True)
     span_collocation: str = eqx.field(static=True)
+    symmetric: bool = eqx.field(static=True)
+    mirror_column: int | None = eqx.field(static=True)
 
     def __init__(self, leading_edges, chords, incidences, num_span=16, num_chord=4,
-                 spacing="uniform", polar=None, span_collocation="mapped"):
+                 spacing="uniform", polar=None, span_collocation="mapped", symmetric=False):
         for name, v in (("num_span", num_span), ("num_chord", num_chord)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -184,9 +192,11 @@ class Wing(eqx.Module):
             raise ValueError(f"chords must have shape ({k},), got {ch.shape}")
         if inc.shape != (k,):
             raise ValueError(f"incidences must have shape ({k},), got {inc.shape}")
-        le_np = as_concrete_array(le, "leading_edges")
-        ch_np = as_concrete_array(ch, "chords")
-        inc_np = as_concrete_array(inc, "incidences")
+        # checks and the +y ordering need concrete values: take them from the arguments
+        # (constants stay concrete when a wing is built inside jit; jnp.asarray of them does not)
+        le_np = as_concrete_array(leading_edges, "leading_edges")
+        ch_np = as_concrete_array(chords, "chords")
+        inc_np = as_concrete_array(incidences, "incidences")
         for name, v in (("leading_edges", le_np), ("chords", ch_np), ("incidences", inc_np)):
             if v is not None and not np.all(np.isfinite(v)):
                 raise ValueError(f"{name} must be finite, got {v}")
@@ -198,6 +208,24 @@ class Wing(eqx.Module):
                 raise ValueError("leading_edges: consecutive sections must differ in (y, z)")
             if le_np[-1, 1] < le_np[0, 1]:
                 le, ch, inc = le[::-1], ch[::-1], inc[::-1]
+        self.symmetric = bool(symmetric)
+        self.mirror_column = None
+        if self.symmetric:
+            # the mirror plane's column is static: the sections must be concrete
+            if le_np is None:
+                raise ValueError("leading_edges: a symmetric wing needs concrete sections (not traced)")
+            y = le_np[:, 1]
+            tol = 1e-9 * max(float(np.max(np.abs(y))), 1e-300)
+            if not (np.all(y >= -tol) or np.all(y <= tol)):
+                raise ValueError("leading_edges: a symmetric wing must lie on one side of y = 0")
+            y_sorted = y if y[-1] >= y[0] else y[::-1]  # the +y order used below
+            if abs(y_sorted[0]) <= tol:
+                self.mirror_column = 0
+            elif abs(y_sorted[-1]) <= tol:
+                self.mirror_column = int(num_span)
+            else:
+                raise ValueError("leading_edges: a symmetric wing needs an end section on y = 0 "
+                                 f"(its end sections lie at y = {y_sorted[0]:.6g}, {y_sorted[-1]:.6g} m)")
         if inc_np is not None and not np.all(np.abs(inc_np) < np.pi / 2):
             raise ValueError(f"incidences must lie in (-pi/2, pi/2), got {inc_np}")
         self.leading_edges, self.chords, self.incidences = le, ch, inc
@@ -210,7 +238,7 @@ class Wing(eqx.Module):
     @classmethod
     def rectangle(cls, span, chord, incidence, tip_leading_edge=(0.0, 0.0, 0.0), side=-1,
                   num_span=16, num_chord=4, spacing="uniform", polar=None,
-                  span_collocation="mapped") -> "Wing":
+                  span_collocation="mapped", symmetric=False) -> "Wing":
         """A flat rectangular wing of ``span`` [m] and ``chord`` [m] at ``incidence`` [rad],
         with one tip's leading edge at ``tip_leading_edge`` and the rest of the span on the
         ``side`` (-1: -y, +1: +y). The study's case-6 wing: span 2 R, chord 0.919 R, 5 deg,
@@ -226,7 +254,8 @@ class Wing(eqx.Module):
         root = tip + np.array([0.0, side * float(span), 0.0])
         return cls(leading_edges=np.stack([tip, root]), chords=[chord, chord],
                    incidences=[incidence, incidence], num_span=num_span, num_chord=num_chord,
-                   spacing=spacing, polar=polar, span_collocation=span_collocation)
+                   spacing=spacing, polar=polar, span_collocation=span_collocation,
+                   symmetric=symmetric)
 
     def _span_map(self, t):
         """Span fraction of the spacing parameter t in [0, 1]."""

@@ -201,7 +201,8 @@ def _strip_influence(targets, normals, group, wake_nodes, num_rows, core2_rows):
     allc = jnp.einsum("kij,rcj->krci", group.images, corners.reshape(-1, 4, 3)).reshape(-1, 4, 3)
     allcore = jnp.tile(ring_core, (k, 1))
     vel = ring_influence(targets, allc, allcore).reshape(targets.shape[0], k, s, r, n, 3)
-    vel = vel.sum(axis=(1, 3)).reshape(targets.shape[0], s * n, 3)
+    sign = jnp.linalg.det(group.images)  # mirrored rings turn the other way
+    vel = jnp.einsum("nksrcd,k->nscd", vel, sign).reshape(targets.shape[0], s * n, 3)
     return jnp.einsum("nck,nk->nc", vel, normals)
 
 
@@ -352,6 +353,9 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         if wing is not None:
             if symmetry:
                 raise ValueError("symmetry: the B-fold rotor symmetry does not hold with a wing")
+            if wing.symmetric:
+                raise ValueError("wing: a symmetric (mirrored) wing cannot be combined with a rotor, "
+                                 "whose flow has no mirror symmetry")
             _check_wing_clear_of_rotor(wing, rotor, num_chord)
         symmetric = (wing is None) if symmetry is None else bool(symmetry)
         initial_wake = "helix" if initial_wake is None else initial_wake
@@ -413,7 +417,8 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         offset = trailing_edge_offset * dt * v_inf * jnp.broadcast_to(X_HAT, panel[-1].shape)
         ref = surface_from_panel_nodes(panel, offset, wing.collocation_span_weights())
         groups.append(WingGroup(ref, v_inf, wing.strip_properties(),
-                                lambda a, r: wing.polar(a, r), lambda r: wing.polar.max_lift(r), plunge))
+                                lambda a, r: wing.polar(a, r), lambda r: wing.polar.max_lift(r), plunge,
+                                wing.mirror_column))
         if rotor is None and initial_wake == "helix":
             raise ValueError("initial_wake: 'helix' needs a rotor")
     if max_wake_rows is not None:
@@ -540,7 +545,8 @@ def steady_wing(wing: Wing, v_inf, air: Atmosphere | None = None, bound_core_rad
         bound_core_radius = 1e-6 * jnp.mean(wing.chords)
     core2 = jnp.asarray(bound_core_radius) ** 2
     widths, chords = wing.strip_properties()
-    group = WingGroup(ref, jnp.asarray(v_inf, dtype=jnp.float64), (widths, chords), None, None)
+    group = WingGroup(ref, jnp.asarray(v_inf, dtype=jnp.float64), (widths, chords), None, None,
+                      mirror_column=wing.mirror_column)
     geo = group.geometry(0.0)
     span = jnp.max(panel[..., 1]) - jnp.min(panel[..., 1])
     length = 1000.0 * span if wake_length is None else wake_length
@@ -558,8 +564,9 @@ def steady_wing(wing: Wing, v_inf, air: Atmosphere | None = None, bound_core_rad
     wake = grid_segments(wake_nodes, gam[:, -1:, :])
     from .kernel import Segments  # local: keeps the module's import list about the time march
 
-    segs = Segments.concatenate([Segments(bound.a, bound.b, bound.gamma, jnp.full_like(bound.gamma, core2)),
-                                 Segments(wake.a, wake.b, wake.gamma, jnp.full_like(wake.gamma, core2))])
+    segs = group.with_images(Segments.concatenate([
+        Segments(bound.a, bound.b, bound.gamma, jnp.full_like(bound.gamma, core2)),
+        Segments(wake.a, wake.b, wake.gamma, jnp.full_like(wake.gamma, core2))]))
     from .step import segment_midpoints
 
     sm, sv, cm, cv = segment_midpoints(geo.ring_nodes)
@@ -568,6 +575,8 @@ def steady_wing(wing: Wing, v_inf, air: Atmosphere | None = None, bound_core_rad
     v_c = v_inf * X_HAT + induced_velocity(cm.reshape(-1, 3), segs).reshape(cm.shape)
     g_span, g_chord = grid_segment_strengths(gam)
     g_span = g_span[:, :-1]
+    if wing.mirror_column is not None:
+        g_chord = g_chord.at[..., wing.mirror_column].set(0.0)  # legs on the plane cancel their images
     f = (air.density * g_span[..., None] * jnp.cross(v_s, sv)).sum(axis=(0, 1, 2)) + \
         (air.density * g_chord[..., None] * jnp.cross(v_c, cv)).sum(axis=(0, 1, 2))
     q_s = 0.5 * air.density * v_inf**2 * wing.planform_area()

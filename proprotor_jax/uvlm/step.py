@@ -133,12 +133,18 @@ class WingGroup(Group):
     chordwise_leg_forces = True
 
     def __init__(self, ref_wing: SurfaceGeometry, v_inf, strips, coefficients, max_lift,
-                 plunge=None):
+                 plunge=None, mirror_column=None):
         self.num_stored = 1
         self.v_inf = v_inf
         self.ref = jax.tree_util.tree_map(lambda x: x[None], ref_wing)
         self.m, self.n = ref_wing.areas.shape
-        self.images = jnp.eye(3)[None]
+        # a symmetric wing: its mirror image about y = 0 is the second image; mirror_column
+        # is the index of its chordwise node column on the plane (0 or n)
+        self.mirror_column = mirror_column
+        if mirror_column is None:
+            self.images = jnp.eye(3)[None]
+        else:
+            self.images = jnp.stack([jnp.eye(3), jnp.diag(jnp.array([1.0, -1.0, 1.0]))])
         self.widths, self.chords = strips
         self.coefficients, self.max_lift = coefficients, max_lift
         self.plunge = plunge
@@ -165,7 +171,9 @@ def influence_matrix(targets, normals, group: Group, geom: SurfaceGeometry, core
     k = group.images.shape[0]
     allc = jnp.einsum("kij,rcj->krci", group.images, corners).reshape(-1, 4, 3)
     vel = ring_influence(targets, allc, core2)  # (N, K*R, 3)
-    vel = vel.reshape(targets.shape[0], k, -1, 3).sum(axis=1)
+    # a mirrored ring turns the other way (see Segments.rotated)
+    sign = jnp.linalg.det(group.images)
+    vel = jnp.einsum("nkrd,k->nrd", vel.reshape(targets.shape[0], k, -1, 3), sign)
     return jnp.einsum("nrk,nk->nr", vel, normals)
 
 
@@ -337,6 +345,9 @@ def make_step(ctx: StepContext, capacities, num_initial=0):
             if g.chordwise_leg_forces:
                 f_c = air.density * g_chord[..., None] * jnp.cross(kin_c + v_c, cv)
                 fc_col = f_c.sum(axis=1)  # (S, n+1, 3)
+                if getattr(g, "mirror_column", None) is not None:
+                    # the legs on the symmetry plane and their images cancel (net strength 0)
+                    fc_col = fc_col.at[:, g.mirror_column].set(0.0)
                 strip = strip + 0.5 * (fc_col[:, :-1] + fc_col[:, 1:])
                 strip = strip.at[:, 0].add(0.5 * fc_col[:, 0]).at[:, -1].add(0.5 * fc_col[:, -1])
             unsteady = air.density * ((gam - gp) / dt * geo.areas)[..., None] * geo.normals
