@@ -1,8 +1,9 @@
 """UVLM benchmark: prints side-by-side tables (run: /tmp/venv/bin/python experiments/benchmarks/uvlm.py).
 
 1. Free-wake wing, 20 x 4 panels, 60 steps (AR 8, alpha 5 deg, U dt / c = 1/16): this package
-   vs PteraSoftware 5.1.0 (if importable), both timed after compilation / JIT warm-up, CL at the
-   last step side by side.
+   (the full lattice, and its half mirrored about the symmetry plane, Wing(symmetric=True))
+   vs PteraSoftware 5.1.0 (if importable; its symmetric wing, both halves meshed), all timed
+   after compilation / JIT warm-up, CL at the last step side by side.
 2. The paper-size rotor (3 blades x 20 stations x 4 chordwise, 3 revolutions x 20 steps, free
    wake, corrections), run in a child process (its own peak memory): forward time,
    forward + exact gradient (13 design variables via one reverse pass of thrust) time, their
@@ -15,7 +16,7 @@
 The machine's load average is printed at the start and the end: on the shared 2-core machine
 other jobs change these timings by up to 2-3x.
 
-Options: ``--quick`` skips the paper-size gradient (the longest part); ``--jax`` adds the
+Options: ``--wing-only`` runs part 1 alone; ``--quick`` skips the paper-size gradient (the longest part); ``--jax`` adds the
 paper-size rows for the pure-JAX kernel (PROPROTOR_JAX_NATIVE=0; its gradient takes minutes).
 """
 
@@ -51,9 +52,15 @@ def peak_rss_gb():
 
 
 # ---- 1. wing vs PteraSoftware ---------------------------------------------------------------
-def wing_ours(steps=60):
-    w = pj.uvlm.Wing.rectangle(span=8.0, chord=1.0, incidence=np.deg2rad(5.0), side=1, num_span=20,
-                               num_chord=4)
+def wing_ours(steps=60, symmetric=False):
+    """The AR-8 wing: the full 20 x 4 lattice, or (symmetric) its half of 10 x 4 panels on
+    y in [0, 4] mirrored about y = 0 (image vortices; the same lattice and answer)."""
+    if symmetric:
+        w = pj.uvlm.Wing.rectangle(span=4.0, chord=1.0, incidence=np.deg2rad(5.0), tip_leading_edge=(0.0, 4.0, 0.0),
+                                   side=-1, num_span=10, num_chord=4, symmetric=True)
+    else:
+        w = pj.uvlm.Wing.rectangle(span=8.0, chord=1.0, incidence=np.deg2rad(5.0), side=1, num_span=20,
+                                   num_chord=4)
     f = jax.jit(lambda: pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=steps, dt=1.0 / 160.0,
                                          corrections=pj.uvlm.Corrections.none()).wing_lift_coefficient)
     t0 = time.perf_counter()
@@ -106,6 +113,11 @@ def wing_ptera(steps=60):
         solver = run()
         t = time.perf_counter() - t0
         cl = solver.unsteady_problem.coefficients if hasattr(solver.unsteady_problem, "coefficients") else None
+        try:
+            # panels PteraSoftware solves for (its symmetric wing is meshed on both halves)
+            wing_ptera.num_panels = int(solver.unsteady_problem.steady_problems[-1].airplanes[0].num_panels)
+        except Exception:  # noqa: BLE001
+            wing_ptera.num_panels = None
         try:
             ap = solver.unsteady_problem.steady_problems[-1].airplanes[0]
             cl = float(ap.forceCoefficients_W[2] * -1.0) if hasattr(ap, "forceCoefficients_W") else None
@@ -216,6 +228,7 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--jax", action="store_true")
     ap.add_argument("--paper-child", action="store_true")
+    ap.add_argument("--wing-only", action="store_true")
     args = ap.parse_args()
     if args.paper_child:
         paper_child(args.quick)
@@ -229,17 +242,24 @@ def main():
 
     print("\n1. free-wake wing 20x4 panels, 60 steps (AR 8, alpha 5 deg, U dt/c = 1/16)")
     cl_o, t_o, first_o = wing_ours()
+    cl_s, t_s, first_s = wing_ours(symmetric=True)
     cl_p, t_p, msg = wing_ptera()
-    print(f"{'code':<22}{'run [s]':>10}{'CL(last)':>12}{'first call [s]':>16}")
-    print(f"{'proprotor_jax':<22}{t_o:>10.3f}{cl_o:>12.5f}{first_o:>16.1f}")
+    print(f"{'code':<34}{'run [s]':>10}{'CL(last)':>12}{'first call [s]':>16}")
+    print(f"{'proprotor_jax, full 20x4 lattice':<34}{t_o:>10.3f}{cl_o:>12.5f}{first_o:>16.1f}")
+    print(f"{'proprotor_jax, 10x4 half + mirror':<34}{t_s:>10.3f}{cl_s:>12.5f}{first_s:>16.1f}")
     if t_p is not None:
         cl_txt = f"{cl_p:>12.5f}" if cl_p is not None else f"{'n/a':>12}"
-        print(f"{'PteraSoftware 5.1.0':<22}{t_p:>10.3f}{cl_txt}")
-        print(f"speed-up: {t_p / t_o:.1f}x")
+        panels = getattr(wing_ptera, "num_panels", None)
+        print(f"{'PteraSoftware 5.1.0':<34}{t_p:>10.3f}{cl_txt}"
+              + (f"   ({panels} panels solved)" if panels else ""))
+        print(f"speed-up: {t_p / t_o:.1f}x (full lattice), {t_p / t_s:.1f}x (half + mirror)")
     else:
         print(msg)
     wp = wing_live_pairs()
     print(f"proprotor_jax: {wp / 1e6:.0f} M live pairs -> {wp / t_o / 1e6:.0f} M pairs/s")
+    if args.wing_only:
+        print(f"\nload average at the end: {os.getloadavg()[0]:.2f}")
+        return
 
     print("\n2. paper-size rotor: 3 blades x 20 stations x 4 chordwise, 3 rev x 20 steps, free wake")
     rows = [run_paper_child(args.quick, native=True)]
