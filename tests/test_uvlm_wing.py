@@ -44,8 +44,10 @@ def test_steady_rectangular_wings_vs_reference_table(reference_dir):
         print(f"AR {ar}: table 160x16 {tab['vlm_160x16'][k]:.4f}, its mesh limit {limit:.4f}; mapped: " + "; ".join(
             f"{m[0]}x{m[1]} {v:.4f} ({100 * e:+.2f} %)" for m, v, e in zip(meshes, vals, errs))
             + f"; midpoint 24x4 {mids[0]:.4f} ({100 * (mids[0] / limit - 1):+.2f} %)")
-        # within 2 % at 24x4 and converging with refinement
+        # within 2 % at 24x4 (of the mesh limit and of the table's finest column itself)
+        # and converging with refinement
         assert abs(errs[1]) < 0.02
+        assert abs(vals[1] / tab["vlm_160x16"][k] - 1) < 0.02
         assert all(abs(errs[i + 1]) < abs(errs[i]) for i in range(len(errs) - 1))
         assert abs(errs[2]) < 0.002
         # the independent horseshoe lattice at the same mesh and collocation agrees
