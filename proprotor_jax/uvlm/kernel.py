@@ -64,13 +64,12 @@ class Segments(NamedTuple):
             jnp.concatenate([p.core2 for p in parts]),
         )
 
-    def rotated(self, rotation):
+    def rotated(self, rotation, orientation=1.0):
         """The image of the segments under the orthogonal (3, 3) matrix ``rotation`` (points
-        map p -> R p). A reflection (det R = -1) also flips the circulation: the velocity is a
-        true vector, Biot-Savart's dl x r a pseudo-vector, so the mirror image of a vortex
-        turns the other way."""
-        sign = jnp.linalg.det(rotation)
-        return Segments(self.a @ rotation.T, self.b @ rotation.T, self.gamma * sign, self.core2)
+        map p -> R p). ``orientation`` is det R: +1 for a rotation; -1 for a reflection, which
+        also flips the circulation (the velocity is a true vector, Biot-Savart's dl x r a
+        pseudo-vector, so the mirror image of a vortex turns the other way)."""
+        return Segments(self.a @ rotation.T, self.b @ rotation.T, self.gamma * orientation, self.core2)
 
     @property
     def size(self) -> int:

@@ -201,7 +201,7 @@ def _strip_influence(targets, normals, group, wake_nodes, num_rows, core2_rows):
     allc = jnp.einsum("kij,rcj->krci", group.images, corners.reshape(-1, 4, 3)).reshape(-1, 4, 3)
     allcore = jnp.tile(ring_core, (k, 1))
     vel = ring_influence(targets, allc, allcore).reshape(targets.shape[0], k, s, r, n, 3)
-    sign = jnp.linalg.det(group.images)  # mirrored rings turn the other way
+    sign = jnp.asarray(group.orientations)  # mirrored rings turn the other way
     vel = jnp.einsum("nksrcd,k->nscd", vel, sign).reshape(targets.shape[0], s * n, 3)
     return jnp.einsum("nck,nk->nc", vel, normals)
 

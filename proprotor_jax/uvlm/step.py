@@ -47,7 +47,8 @@ class Group:
 
     kind: str
     num_stored: int
-    images: jnp.ndarray  # (K, 3, 3)
+    images: jnp.ndarray  # (K, 3, 3) orthogonal maps of the stored sources (identity first)
+    orientations: tuple  # (K,) det of each image: +1 rotation, -1 reflection (flips circulation)
     ref: SurfaceGeometry  # reference lattice (S, ...)
     m: int
     n: int
@@ -76,7 +77,7 @@ class Group:
     def with_images(self, segs: Segments) -> Segments:
         if self.images.shape[0] == 1:
             return segs
-        return Segments.concatenate([segs.rotated(r) for r in self.images])
+        return Segments.concatenate([segs.rotated(r, o) for r, o in zip(self.images, self.orientations)])
 
 
 class RotorGroup(Group):
@@ -114,6 +115,7 @@ class RotorGroup(Group):
             self.images = rotation_about_minus_x(2.0 * jnp.pi * jnp.arange(num_blades) / num_blades)
         else:
             self.images = jnp.eye(3)[None]
+        self.orientations = (1.0,) * self.images.shape[0]
         self.radii, self.widths, self.chords = strips
         self.coefficients, self.max_lift = coefficients, max_lift
 
@@ -142,9 +144,10 @@ class WingGroup(Group):
         # is the index of its chordwise node column on the plane (0 or n)
         self.mirror_column = mirror_column
         if mirror_column is None:
-            self.images = jnp.eye(3)[None]
+            self.images, self.orientations = jnp.eye(3)[None], (1.0,)
         else:
             self.images = jnp.stack([jnp.eye(3), jnp.diag(jnp.array([1.0, -1.0, 1.0]))])
+            self.orientations = (1.0, -1.0)
         self.widths, self.chords = strips
         self.coefficients, self.max_lift = coefficients, max_lift
         self.plunge = plunge
@@ -172,7 +175,7 @@ def influence_matrix(targets, normals, group: Group, geom: SurfaceGeometry, core
     allc = jnp.einsum("kij,rcj->krci", group.images, corners).reshape(-1, 4, 3)
     vel = ring_influence(targets, allc, core2)  # (N, K*R, 3)
     # a mirrored ring turns the other way (see Segments.rotated)
-    sign = jnp.linalg.det(group.images)
+    sign = jnp.asarray(group.orientations)
     vel = jnp.einsum("nkrd,k->nrd", vel.reshape(targets.shape[0], k, -1, 3), sign)
     return jnp.einsum("nrk,nk->nr", vel, normals)
 
