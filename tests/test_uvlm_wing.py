@@ -182,11 +182,12 @@ def _theodorsen_run(ar, k, cycles=4, per_cycle=40, num_span=16):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "open in issue #5: at AR 20 the k = 0.2 amplitude is 0.944 of Theodorsen's (0.956 with "
-    "panel-midpoint collocation, whose steady lift is 1.2 % high at this mesh); k = 0.5: 1.029. "
-    "The amplitude depends on the step and on trailing_edge_offset (AR 100, k = 0.5, 4 "
-    "chordwise: 1.06 at 40 steps per cycle, 1.11 at 80; 0.98-1.19 for offsets 0.05-0.8), so "
-    "the shed-vortex placement needs a study before this comparison means much"))
+    "open in issue #5: at AR 20 (cosine spacing) the k = 0.2 amplitude is 0.944 of Theodorsen's "
+    "(0.956 with panel-midpoint collocation, whose steady lift is 1.2 % high at this mesh); "
+    "k = 0.5: 1.029. The amplitude grows as the step shrinks (k = 0.5: 1.05 at 40 steps per "
+    "cycle, 1.10 at 80) and PteraSoftware 5.1.0 gives the same amplitudes to 0.1 % on the same "
+    "case (experiments/plunge_vs_pterasoftware.py): a property of the ring-lattice time "
+    "discretization both codes share, not yet understood"))
 def test_plunging_wing_vs_theodorsen(reference_dir):
     tab = read_csv(reference_dir / "uvlm" / "theodorsen_table.csv")
     for k in (0.2, 0.5):
