@@ -34,6 +34,7 @@ import optax
 
 from .common import Progress, kkt_at, make_record
 from .result import OptimizationResult
+from .ties import tie_check_record
 
 
 def _merit(prob, x, lam, rho, is_eq):
@@ -209,6 +210,12 @@ def run_auglag(prob, x0, *, max_outer=40, max_inner=300, stationarity_tol=1e-6, 
         prev_violation = violation
     _, _, k = kkt_at(prob, x)
     ok = k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
+    # control points tied on bounds (PCHIP's kinks): settled by the one-sided check, as in SLSQP
+    k = dict(k)
+    k["tie_check"] = tie_check_record(prob, x, k, stationarity_tol) if ok else None
+    if ok and k["tie_check"] is not None and not k["tie_check"]["passed"]:
+        ok = False
+        message += "; a tie on the bounds fails the one-sided check"
     return OptimizationResult(
         x=x, success=bool(ok), optimizer_success=converged, message=message, kkt=k,
         iterations=outer + 1, function_evaluations=int(prob.num_evaluations) + offset,

@@ -9,7 +9,7 @@ from scipy.optimize import minimize
 
 from .common import Progress, kkt_at, make_record
 from .result import OptimizationResult
-from .ties import one_sided_tie_check, separate_ties, tied_points_on_bounds
+from .ties import separate_ties, tie_check_record, tied_points_on_bounds
 
 
 def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
@@ -67,10 +67,8 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
         _, _, k = kkt_at(prob, x)
         if k["stationarity"] > stationarity_tol or k["feasibility"] > feasibility_tol:
             return False, None, k
-        d = one_sided_tie_check(prob, x, k["multipliers"])
-        passed = min(d.values()) >= -stationarity_tol
-        return passed, {"indices": list(d), "one_sided_lagrangian_derivatives": list(d.values()),
-                        "passed": bool(passed)}, k
+        record = tie_check_record(prob, x, k, stationarity_tol)
+        return record["passed"], record, k
 
     if incumbent is not None:
         x_inc = prob._check_x(incumbent["x"])

@@ -95,3 +95,18 @@ def one_sided_tie_check(prob, x, multipliers, eps=1e-8):
         priced = np.where(is_eq, lam * move, lam * np.maximum(move, 0.0))
         out[i] = float(s * np.asarray(df)[i] + np.sum(priced))
     return out
+
+
+def tie_check_record(prob, x, kkt, stationarity_tol):
+    """The one-sided tie check at a KKT point ``x`` (``kkt``: its kkt_measures) as stored in a
+    result: {"indices", "one_sided_lagrangian_derivatives", "passed"}; None when x has no tied
+    control points or a tie off the bounds (which the check cannot settle), and for problems
+    without PCHIP control points (no ``control_point_groups``)."""
+    if not hasattr(prob, "control_point_groups"):
+        return None
+    tied, on_bounds = tied_points_on_bounds(prob, x)
+    if not tied or not on_bounds:
+        return None
+    d = one_sided_tie_check(prob, x, kkt["multipliers"])
+    passed = min(d.values()) >= -stationarity_tol
+    return {"indices": list(d), "one_sided_lagrangian_derivatives": list(d.values()), "passed": bool(passed)}
