@@ -218,7 +218,8 @@ def test_symmetric_half_wing_equals_the_full_wing():
     of the modelled half)."""
     full, half = _half_and_full()
     assert half.mirror_column == 0
-    st = [eqx.filter_jit(lambda w: pj.uvlm.steady_wing(w, 10.0, wake_length=6000.0))(w) for w in (full, half)]
+    # default wake length: 1000 spans of the whole wing for both
+    st = [eqx.filter_jit(lambda w: pj.uvlm.steady_wing(w, 10.0))(w) for w in (full, half)]
     for key in ("lift_coefficient", "induced_drag_coefficient"):
         np.testing.assert_allclose(float(st[1][key]), float(st[0][key]), rtol=1e-12)
     kw = dict(v_inf=10.0, num_steps=16, dt=1.0 / 160.0, corrections=pj.uvlm.Corrections.none())

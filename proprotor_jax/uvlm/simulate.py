@@ -549,6 +549,8 @@ def steady_wing(wing: Wing, v_inf, air: Atmosphere | None = None, bound_core_rad
                       mirror_column=wing.mirror_column)
     geo = group.geometry(0.0)
     span = jnp.max(panel[..., 1]) - jnp.min(panel[..., 1])
+    if wing.symmetric:
+        span = 2.0 * span  # the whole wing's: the default wake is that of the full lattice
     length = 1000.0 * span if wake_length is None else wake_length
     te_line = geo.ring_nodes[0, -1]
     wake_nodes = jnp.stack([te_line, te_line + length * X_HAT])[None]
