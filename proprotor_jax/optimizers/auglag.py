@@ -16,8 +16,8 @@ step onto the box (``optax.projections.projection_box``). The pairs are the meri
 iterations; a pair without positive curvature is skipped. Restricting true pairs, rather than
 storing pairs of the masked gradient, matters: a variable that becomes held makes the masked
 gradient jump, and that jump entered the curvature memory as if it were curvature (case 1:
-162 evaluations against 190; case 2 on a coarse lattice: see
-experiments/results/case2_auglag/STATUS.md). Outer update: lam_eq += rho g_eq,
+162 evaluations against 190; case 2 on a coarse lattice: 155 against 214, see
+experiments/results/case2_auglag/attempt1_masked_lbfgs/). Outer update: lam_eq += rho g_eq,
 lam_in = max(0, lam_in + rho g_in); rho grows by 10 when the violation did not fall by a
 factor of 4.
 """
