@@ -76,7 +76,7 @@ def wing_ptera(steps=60):
 
         import pterasoftware as ps
     except Exception as exc:  # noqa: BLE001
-        return None, None, f"PteraSoftware not importable: {exc}"
+        return None, None, f"PteraSoftware not importable: {exc}", None
     logging.disable(logging.WARNING)
 
     def build():
@@ -115,17 +115,17 @@ def wing_ptera(steps=60):
         cl = solver.unsteady_problem.coefficients if hasattr(solver.unsteady_problem, "coefficients") else None
         try:
             # panels PteraSoftware solves for (its symmetric wing is meshed on both halves)
-            wing_ptera.num_panels = int(solver.unsteady_problem.steady_problems[-1].airplanes[0].num_panels)
+            panels = int(solver.unsteady_problem.steady_problems[-1].airplanes[0].num_panels)
         except Exception:  # noqa: BLE001
-            wing_ptera.num_panels = None
+            panels = None
         try:
             ap = solver.unsteady_problem.steady_problems[-1].airplanes[0]
             cl = float(ap.forceCoefficients_W[2] * -1.0) if hasattr(ap, "forceCoefficients_W") else None
         except Exception:  # noqa: BLE001
             cl = None
-        return cl, t, None
+        return cl, t, None, panels
     except Exception as exc:  # noqa: BLE001
-        return None, None, f"PteraSoftware run failed: {type(exc).__name__}: {exc}"
+        return None, None, f"PteraSoftware run failed: {type(exc).__name__}: {exc}", None
 
 
 # ---- 2./3. rotor ------------------------------------------------------------------------------
@@ -243,13 +243,12 @@ def main():
     print("\n1. free-wake wing 20x4 panels, 60 steps (AR 8, alpha 5 deg, U dt/c = 1/16)")
     cl_o, t_o, first_o = wing_ours()
     cl_s, t_s, first_s = wing_ours(symmetric=True)
-    cl_p, t_p, msg = wing_ptera()
+    cl_p, t_p, msg, panels = wing_ptera()
     print(f"{'code':<34}{'run [s]':>10}{'CL(last)':>12}{'first call [s]':>16}")
     print(f"{'proprotor_jax, full 20x4 lattice':<34}{t_o:>10.3f}{cl_o:>12.5f}{first_o:>16.1f}")
     print(f"{'proprotor_jax, 10x4 half + mirror':<34}{t_s:>10.3f}{cl_s:>12.5f}{first_s:>16.1f}")
     if t_p is not None:
         cl_txt = f"{cl_p:>12.5f}" if cl_p is not None else f"{'n/a':>12}"
-        panels = getattr(wing_ptera, "num_panels", None)
         print(f"{'PteraSoftware 5.1.0':<34}{t_p:>10.3f}{cl_txt}"
               + (f"   ({panels} panels solved)" if panels else ""))
         print(f"speed-up: {t_p / t_o:.1f}x (full lattice), {t_p / t_s:.1f}x (half + mirror)")

@@ -170,7 +170,7 @@ class Wing(eqx.Module):
     num_chord: int = eqx.field(static=True)
     spacing: str = eqx.field(static=True)
     span_collocation: str = eqx.field(static=True)
-    symmetric: bool = eqx.field(static=True)
+    #: node column on the mirror plane y = 0 of a symmetric wing (0 or num_span), else None
     mirror_column: int | None = eqx.field(static=True)
 
     def __init__(self, leading_edges, chords, incidences, num_span=16, num_chord=4,
@@ -208,9 +208,8 @@ class Wing(eqx.Module):
                 raise ValueError("leading_edges: consecutive sections must differ in (y, z)")
             if le_np[-1, 1] < le_np[0, 1]:
                 le, ch, inc = le[::-1], ch[::-1], inc[::-1]
-        self.symmetric = bool(symmetric)
         self.mirror_column = None
-        if self.symmetric:
+        if symmetric:
             # the mirror plane's column is static: the sections must be concrete
             if le_np is None:
                 raise ValueError("leading_edges: a symmetric wing needs concrete sections (not traced)")
@@ -256,6 +255,11 @@ class Wing(eqx.Module):
                    incidences=[incidence, incidence], num_span=num_span, num_chord=num_chord,
                    spacing=spacing, polar=polar, span_collocation=span_collocation,
                    symmetric=symmetric)
+
+    @property
+    def symmetric(self) -> bool:
+        """Whether the sections are one half of a wing mirrored about y = 0."""
+        return self.mirror_column is not None
 
     def _span_map(self, t):
         """Span fraction of the spacing parameter t in [0, 1]."""

@@ -49,6 +49,7 @@ class Group:
     num_stored: int
     images: jnp.ndarray  # (K, 3, 3) orthogonal maps of the stored sources (identity first)
     orientations: tuple  # (K,) det of each image: +1 rotation, -1 reflection (flips circulation)
+    mirror_column = None  # node column on a mirror plane (symmetric wings), whose legs carry no load
     ref: SurfaceGeometry  # reference lattice (S, ...)
     m: int
     n: int
@@ -348,7 +349,7 @@ def make_step(ctx: StepContext, capacities, num_initial=0):
             if g.chordwise_leg_forces:
                 f_c = air.density * g_chord[..., None] * jnp.cross(kin_c + v_c, cv)
                 fc_col = f_c.sum(axis=1)  # (S, n+1, 3)
-                if getattr(g, "mirror_column", None) is not None:
+                if g.mirror_column is not None:
                     # the legs on the symmetry plane and their images cancel (net strength 0)
                     fc_col = fc_col.at[:, g.mirror_column].set(0.0)
                 strip = strip + 0.5 * (fc_col[:, :-1] + fc_col[:, 1:])
