@@ -163,15 +163,21 @@ def test_vtk_export_of_lattice_and_wake(tmp_path):
     assert "POLYGONS 28 140" in text and "SCALARS gamma double 1" in text
 
 
-def _theodorsen_run(ar, k, cycles=4, per_cycle=40, num_span=16):
+def _theodorsen_run(ar, k, num_chord=8, num_span=16, cycles=4):
+    """Complex CL amplitude of the last of ``cycles`` plunge cycles, z = h0 sin(w t), at the
+    convective step (U dt = chordwise panel length) with a vortex core small against the
+    panels: the discretization under which the ring lattice converges to Theodorsen
+    (experiments/theodorsen_discretization.py; the default core, 0.03 c, is sized for rotor
+    blades and spoils fine chordwise meshes)."""
     c, u, h0 = 1.0, 1.0, 0.01
     w_rad = 2.0 * k * u / c
+    per_cycle = int(round(2.0 * np.pi / w_rad / (c / num_chord / u)))
     dt = 2.0 * np.pi / w_rad / per_cycle
     wing = pj.uvlm.Wing.rectangle(span=float(ar), chord=c, incidence=0.0, side=1, num_span=num_span,
-                                  num_chord=4, spacing="cosine")
+                                  num_chord=num_chord, spacing="cosine")
     sim = eqx.filter_jit(lambda wg: pj.uvlm.simulate(
         wing=wg, v_inf=u, num_steps=cycles * per_cycle, dt=dt, plunge=(h0, w_rad), free_wake=False,
-        corrections=pj.uvlm.Corrections.none(), wake_chunks=2))(wing)
+        corrections=pj.uvlm.Corrections.none(), wake_chunks=2, core_radius=1e-4 * c))(wing)
     t = np.asarray(sim.time)[-per_cycle:]
     cl = np.asarray(sim.wing_lift_coefficient)[-per_cycle:]
     # least-squares fit cl = Re(A e^{i w t}) on the last cycle
@@ -181,27 +187,32 @@ def _theodorsen_run(ar, k, cycles=4, per_cycle=40, num_span=16):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "open in issue #5: at AR 20 (cosine spacing) the k = 0.2 amplitude is 0.944 of Theodorsen's "
-    "(0.956 with panel-midpoint collocation, whose steady lift is 1.2 % high at this mesh); "
-    "k = 0.5: 1.029. The amplitude grows as the step shrinks (k = 0.5: 1.05 at 40 steps per "
-    "cycle, 1.10 at 80) and PteraSoftware 5.1.0 gives the same amplitudes to 0.1 % on the same "
-    "case (experiments/plunge_vs_pterasoftware.py): a property of the ring-lattice time "
-    "discretization both codes share, not yet understood"))
 def test_plunging_wing_vs_theodorsen(reference_dir):
+    """AR 40 (the ladder asks AR >= 20) within 5 % in amplitude and phase at k = 0.2 and 0.5;
+    at AR 20 the finite-wing deficit is twice as large (it scales with 1/AR), and the
+    extrapolation in 1/AR meets Theodorsen within 1 %."""
     tab = read_csv(reference_dir / "uvlm" / "theodorsen_table.csv")
     for k in (0.2, 0.5):
         i = int(np.argmin(np.abs(tab["k"] - k)))
+        assert abs(tab["k"][i] - k) < 1e-12
         clhat = tab["plunge_CL_per_h0b_re"][i] + 1j * tab["plunge_CL_per_h0b_im"][i]
-        amp, h_over_b = _theodorsen_run(20, k)
-        # z = h0 sin(w t) (up) is Theodorsen's h (down) = Re(i h0 e^{i w t})
-        ref = clhat * 1j * h_over_b
-        ratio = abs(amp) / abs(ref)
-        dphase = np.degrees(np.angle(amp / ref))
-        print(f"k = {k}: |CL| {abs(amp):.5f} vs Theodorsen {abs(ref):.5f} (ratio {ratio:.3f}), "
-              f"phase difference {dphase:+.2f} deg")
-        assert abs(ratio - 1) < 0.05
-        assert abs(np.radians(dphase)) < 0.05 * abs(np.angle(ref))
+        ratios = {}
+        for ar, num_span in ((20, 16), (40, 32)):
+            amp, h_over_b = _theodorsen_run(ar, k, num_span=num_span)
+            # z = h0 sin(w t) (up) is Theodorsen's h (down) = Re(i h0 e^{i w t})
+            ref = clhat * 1j * h_over_b
+            ratios[ar] = abs(amp) / abs(ref)
+            dphase = np.degrees(np.angle(amp / ref))
+            print(f"k = {k}, AR {ar}: |CL| {abs(amp):.5f} vs Theodorsen {abs(ref):.5f} "
+                  f"(ratio {ratios[ar]:.4f}), phase difference {dphase:+.2f} deg")
+            if ar == 40:
+                assert abs(ratios[ar] - 1) < 0.05
+                assert abs(np.radians(dphase)) < 0.05 * abs(np.angle(ref))
+        # a finite wing lifts less than the 2-D section, by a deficit ~ 1/AR
+        d20, d40 = 1 - ratios[20], 1 - ratios[40]
+        assert d20 > d40 > 0
+        assert 1.6 < d20 / d40 < 2.4
+        assert abs(2 * ratios[40] - ratios[20] - 1) < 0.01
 
 
 def _half_and_full(num_half=6, incidence=np.deg2rad(5.0)):

@@ -276,7 +276,10 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
             "none" (impulsive start; wing-alone default).
         initial_wake_revolutions: length of the initial wake (rotor revolutions).
         core_radius: initial core radius rc0 [m] of wake segments; default 0.03 x the mean
-            chord (as PteraSoftware).
+            chord (as PteraSoftware). Keep it well below the chordwise panel length when
+            refining a wing: at the default, 16 chordwise panels put the bound core at half
+            the distance from a collocation point to its ring, and a plunging wing's lift
+            stops converging (experiments/theodorsen_discretization.py uses 1e-4 c).
         bound_core_radius: core radius [m] of bound segments (influence matrix, loads, and
             their induced velocity at wake nodes); default = core_radius.
         squire: Squire's parameter a1 in rc^2 = rc0^2 + 4 * 1.25643 (nu + a1 |Gamma|) age.
