@@ -167,3 +167,37 @@ def test_target_and_segment_ranges(backend):
     if backend == "native":
         for k in (1, 2, 3):
             assert np.all(np.delete(np.asarray(g[k]), live, axis=0) == 0.0)
+
+
+@pytest.mark.skipif(not native.available(), reason="native kernel unavailable")
+def test_stacked_cotangents_equal_one_reverse_sweep_each():
+    """jax.vmap of a vjp over K cotangents (thrust, torque, OASPL in the design problem) runs
+    the native reverse sweep once on the (K, n, 3) stack, sharing the pair geometry; it must
+    equal K separate sweeps, with target and segment ranges too, for K on both sides of the
+    3-per-sweep split. Batched geometry (vmap over points) takes the one-call-each path."""
+    rng = np.random.default_rng(3)
+    n, m = 57, 83
+    pts = jnp.asarray(rng.normal(size=(n, 3)))
+    a = jnp.asarray(rng.normal(size=(m, 3)))
+    b = a + 0.3 * jnp.asarray(rng.normal(size=(m, 3)))
+    gam, core2 = jnp.asarray(rng.normal(size=m)), jnp.asarray(rng.uniform(1e-4, 1e-2, size=m))
+    tr, sr = jnp.array([[3, 40], [50, 5]]), jnp.array([[0, 60], [70, 10]])
+
+    def velocity(p, a_, b_, g_, c_):
+        return induced_velocity(p, Segments(a_, b_, g_, c_), backend="native", target_ranges=tr,
+                                segment_ranges=sr)
+
+    _, vjp = jax.vjp(velocity, pts, a, b, gam, core2)
+    for k in (1, 2, 3, 4, 7):
+        cts = jnp.asarray(rng.normal(size=(k, n, 3)))
+        stacked = jax.jit(jax.vmap(vjp))(cts)
+        for i in range(k):
+            one = vjp(cts[i])
+            for got, want in zip(stacked, one):
+                np.testing.assert_allclose(np.asarray(got[i]), np.asarray(want), rtol=1e-12, atol=1e-13)
+    # geometry batched: per-element reverse sweeps
+    loss = lambda p: jnp.sum(velocity(p, a, b, gam, core2) ** 2)  # noqa: E731
+    batch = jnp.stack([pts, 1.1 * pts, pts[::-1]])
+    got = jax.vmap(jax.grad(loss))(batch)
+    for i in range(3):
+        np.testing.assert_allclose(np.asarray(got[i]), np.asarray(jax.grad(loss)(batch[i])), rtol=1e-12, atol=1e-13)

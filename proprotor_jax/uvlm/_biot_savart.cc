@@ -5,7 +5,8 @@
 // with the same floors (1e-24 m^2 under the square roots, 1e-40 m^4 in the denominator).
 // The reverse pass is one fused sweep over all (target, segment) pairs: the target cotangents
 // are summed in registers, the segment cotangents in per-thread arrays (reduced at the end), so
-// it costs about 1.5 forward sweeps and stores nothing but its inputs.
+// it costs about 1.5 forward sweeps and stores nothing but its inputs. Several cotangents of
+// one forward call (a (K, n, 3) stack, K <= 3 per sweep) share one sweep's pair geometry.
 //
 // Built at first use by native.py (g++ -O3 -march=native -fopenmp-simd -fno-math-errno: IEEE
 // arithmetic, no fast-math; `#pragma omp simd` vectorizes the inner loop over segments).
@@ -142,24 +143,63 @@ void forward(const double* p, const std::vector<int64_t>& targets, const Seg& s,
   });
 }
 
-void backward(const double* p, const std::vector<int64_t>& targets, const Seg& s,
+// Reverse sweep for K <= 3 cotangents of the same forward call at once (jax.vmap of a vjp over
+// thrust, torque and OASPL): the pair geometry is computed once and shared, only the cotangent
+// algebra is repeated. w: (K, n, 3); gp: (K, n, 3); gseg: (K, 8, m).
+#define PROPROTOR_PAIR_COTANGENT(k)                                                            \
+  if constexpr (K > k) {                                                                       \
+    const double wx = w##k[0], wy = w##k[1], wz = w##k[2];                                     \
+    const double big_w = wx * cx + wy * cy + wz * cz;        /* dL/dcoef */                    \
+    const double p_bar = big_w * gam * inv_den;              /* dL/dproj */                    \
+    const double d_bar = -big_w * coef * inv_den * kFourPi;  /* dL/dD, D = |c|^2 + core2 r0^2 */ \
+    const double ccx = coef * wx + 2.0 * d_bar * cx, ccy = coef * wy + 2.0 * d_bar * cy,       \
+                 ccz = coef * wz + 2.0 * d_bar * cz;         /* dL/dc */                       \
+    const double e1 = p_bar * inv1, e2 = p_bar * inv2, k2 = 2.0 * d_bar * s.core2[j];          \
+    const double r0bx = e1 * r1x - e2 * r2x + k2 * q0x;                                        \
+    const double r0by = e1 * r1y - e2 * r2y + k2 * q0y;                                        \
+    const double r0bz = e1 * r1z - e2 * r2z + k2 * q0z;                                        \
+    const double f1 = p_bar * d1 * inv1 * inv1 * inv1;                                         \
+    const double f2 = p_bar * d2 * inv2 * inv2 * inv2;                                         \
+    const double r1bx = e1 * q0x - f1 * r1x + (r2y * ccz - r2z * ccy);                         \
+    const double r1by = e1 * q0y - f1 * r1y + (r2z * ccx - r2x * ccz);                         \
+    const double r1bz = e1 * q0z - f1 * r1z + (r2x * ccy - r2y * ccx);                         \
+    const double r2bx = -e2 * q0x + f2 * r2x + (ccy * r1z - ccz * r1y);                        \
+    const double r2by = -e2 * q0y + f2 * r2y + (ccz * r1x - ccx * r1z);                        \
+    const double r2bz = -e2 * q0z + f2 * r2z + (ccx * r1y - ccy * r1x);                        \
+    sx##k += r1bx + r2bx; sy##k += r1by + r2by; sz##k += r1bz + r2bz;                          \
+    double* G = A##k;                                                                          \
+    G[j] -= r1bx + r0bx; G[m + j] -= r1by + r0by; G[2 * m + j] -= r1bz + r0bz;                 \
+    G[3 * m + j] += r0bx - r2bx; G[4 * m + j] += r0by - r2by; G[5 * m + j] += r0bz - r2bz;     \
+    G[6 * m + j] += big_w * proj * inv_den;                                                    \
+    G[7 * m + j] += d_bar * s.r0s[j];                                                          \
+  }
+
+template <int K>
+void backward(const double* p, int64_t n_points, const std::vector<int64_t>& targets, const Seg& s,
               const std::vector<std::pair<int64_t, int64_t>>& blocks, const double* w, double* gp,
               double* gseg, int threads) {
+  static_assert(K >= 1 && K <= 3, "1 to 3 cotangents per sweep");
   const int64_t m = s.m;
   const int64_t n = static_cast<int64_t>(targets.size());
   const int nt = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(threads, (n + 31) / 32)));
-  std::vector<double> acc(static_cast<size_t>(nt) * 8 * m, 0.0);
+  // per worker: K cotangent sets of the 8 segment rows
+  std::vector<double> acc(static_cast<size_t>(nt) * K * 8 * m, 0.0);
   parallel_ranges(n, nt, [&](int t, int64_t q0, int64_t q1) {
-    double* A = acc.data() + static_cast<size_t>(t) * 8 * m;
-    double *gax = A, *gay = A + m, *gaz = A + 2 * m, *gbx = A + 3 * m, *gby = A + 4 * m,
-           *gbz = A + 5 * m, *gg = A + 6 * m, *gc = A + 7 * m;
+    double* A0 = acc.data() + static_cast<size_t>(t) * K * 8 * m;
+    double* A1 = A0 + (K > 1 ? 8 * m : 0);
+    double* A2 = A0 + (K > 2 ? 16 * m : 0);
+    (void)A1; (void)A2;
     for (const auto& [j0, j1] : blocks) {
       for (int64_t q = q0; q < q1; ++q) {
         const int64_t i = targets[q];
         const double px = p[3 * i], py = p[3 * i + 1], pz = p[3 * i + 2];
-        const double wx = w[3 * i], wy = w[3 * i + 1], wz = w[3 * i + 2];
-        double sx = 0.0, sy = 0.0, sz = 0.0;
-#pragma omp simd reduction(+ : sx, sy, sz)
+        const double* w0 = w + 3 * i;
+        const double* w1 = w0 + (K > 1 ? 3 * n_points : 0);
+        const double* w2 = w0 + (K > 2 ? 6 * n_points : 0);
+        (void)w1; (void)w2;
+        double sx0 = 0.0, sy0 = 0.0, sz0 = 0.0, sx1 = 0.0, sy1 = 0.0, sz1 = 0.0,
+               sx2 = 0.0, sy2 = 0.0, sz2 = 0.0;
+#pragma omp simd reduction(+ : sx0, sy0, sz0, sx1, sy1, sz1, sx2, sy2, sz2)
         for (int64_t j = j0; j < j1; ++j) {
           const double q0x = s.r0x[j], q0y = s.r0y[j], q0z = s.r0z[j], gam = s.gamma[j];
           const double r1x = px - s.ax[j], r1y = py - s.ay[j], r1z = pz - s.az[j];
@@ -174,39 +214,23 @@ void backward(const double* p, const std::vector<int64_t>& targets, const Seg& s
           const double d2 = q0x * r2x + q0y * r2y + q0z * r2z;
           const double proj = d1 * inv1 - d2 * inv2;
           const double coef = gam * proj * inv_den;
-          const double big_w = wx * cx + wy * cy + wz * cz;        // dL/dcoef
-          const double p_bar = big_w * gam * inv_den;              // dL/dproj
-          const double d_bar = -big_w * coef * inv_den * kFourPi;  // dL/dD, D = |c|^2 + core2 r0^2
-          const double ccx = coef * wx + 2.0 * d_bar * cx, ccy = coef * wy + 2.0 * d_bar * cy,
-                       ccz = coef * wz + 2.0 * d_bar * cz;         // dL/dc
-          const double e1 = p_bar * inv1, e2 = p_bar * inv2, k2 = 2.0 * d_bar * s.core2[j];
-          const double r0bx = e1 * r1x - e2 * r2x + k2 * q0x;
-          const double r0by = e1 * r1y - e2 * r2y + k2 * q0y;
-          const double r0bz = e1 * r1z - e2 * r2z + k2 * q0z;
-          const double f1 = p_bar * d1 * inv1 * inv1 * inv1;
-          const double f2 = p_bar * d2 * inv2 * inv2 * inv2;
-          const double r1bx = e1 * q0x - f1 * r1x + (r2y * ccz - r2z * ccy);
-          const double r1by = e1 * q0y - f1 * r1y + (r2z * ccx - r2x * ccz);
-          const double r1bz = e1 * q0z - f1 * r1z + (r2x * ccy - r2y * ccx);
-          const double r2bx = -e2 * q0x + f2 * r2x + (ccy * r1z - ccz * r1y);
-          const double r2by = -e2 * q0y + f2 * r2y + (ccz * r1x - ccx * r1z);
-          const double r2bz = -e2 * q0z + f2 * r2z + (ccx * r1y - ccy * r1x);
-          sx += r1bx + r2bx; sy += r1by + r2by; sz += r1bz + r2bz;
-          gax[j] -= r1bx + r0bx; gay[j] -= r1by + r0by; gaz[j] -= r1bz + r0bz;
-          gbx[j] += r0bx - r2bx; gby[j] += r0by - r2by; gbz[j] += r0bz - r2bz;
-          gg[j] += big_w * proj * inv_den;
-          gc[j] += d_bar * s.r0s[j];
+          PROPROTOR_PAIR_COTANGENT(0)
+          PROPROTOR_PAIR_COTANGENT(1)
+          PROPROTOR_PAIR_COTANGENT(2)
         }
-        gp[3 * i] += sx; gp[3 * i + 1] += sy; gp[3 * i + 2] += sz;
+        gp[3 * i] += sx0; gp[3 * i + 1] += sy0; gp[3 * i + 2] += sz0;
+        if constexpr (K > 1) { gp[3 * (n_points + i)] += sx1; gp[3 * (n_points + i) + 1] += sy1; gp[3 * (n_points + i) + 2] += sz1; }
+        if constexpr (K > 2) { gp[3 * (2 * n_points + i)] += sx2; gp[3 * (2 * n_points + i) + 1] += sy2; gp[3 * (2 * n_points + i) + 2] += sz2; }
       }
     }
   });
-  for (int64_t k = 0; k < 8 * m; ++k) {
+  for (int64_t k = 0; k < K * 8 * m; ++k) {
     double v = 0.0;
-    for (int t = 0; t < nt; ++t) v += acc[static_cast<size_t>(t) * 8 * m + k];
+    for (int t = 0; t < nt; ++t) v += acc[static_cast<size_t>(t) * K * 8 * m + k];
     gseg[k] = v;
   }
 }
+#undef PROPROTOR_PAIR_COTANGENT
 
 ffi::Error check(const ffi::Buffer<ffi::F64>& points, const ffi::Buffer<ffi::F64>& segs,
                  const ffi::Buffer<ffi::S64>& tr, const ffi::Buffer<ffi::S64>& sr) {
@@ -241,14 +265,31 @@ ffi::Error BackwardImpl(ffi::Buffer<ffi::F64> points, ffi::Buffer<ffi::F64> segs
                         int64_t threads) {
   if (auto e = check(points, segs, tr, sr); e.failure()) return e;
   const int64_t n = points.dimensions()[0], m = segs.dimensions()[1];
+  // ct: (n, 3), or (K, n, 3) for K cotangents of the same call (then gpoints (K, n, 3) and
+  // gsegs (K, 8, m))
+  auto cd = ct.dimensions();
+  const bool stacked = cd.size() == 3;
+  if (!(cd.size() == 2 && cd[0] == n && cd[1] == 3) && !(stacked && cd[1] == n && cd[2] == 3))
+    return ffi::Error::InvalidArgument("cotangent must be (n, 3) or (K, n, 3)");
+  const int64_t num_ct = stacked ? cd[0] : 1;
   double *gp = gpoints->typed_data(), *gs = gsegs->typed_data();
-  for (int64_t k = 0; k < 3 * n; ++k) gp[k] = 0.0;
-  for (int64_t k = 0; k < 8 * m; ++k) gs[k] = 0.0;
+  for (int64_t k = 0; k < num_ct * 3 * n; ++k) gp[k] = 0.0;
+  for (int64_t k = 0; k < num_ct * 8 * m; ++k) gs[k] = 0.0;
   if (m == 0 || n == 0) return ffi::Error::Success();
   const auto targets = active_targets(tr.typed_data(), tr.dimensions()[0], n);
   const auto blocks = segment_blocks(sr.typed_data(), sr.dimensions()[0], m);
   Seg s(segs.typed_data(), m);
-  backward(points.typed_data(), targets, s, blocks, ct.typed_data(), gp, gs, static_cast<int>(threads));
+  const double* w = ct.typed_data();
+  const int th = static_cast<int>(threads);
+  // sweeps of up to 3 cotangents each
+  for (int64_t k0 = 0; k0 < num_ct; k0 += 3) {
+    const int64_t kk = std::min<int64_t>(3, num_ct - k0);
+    const double* wk = w + k0 * 3 * n;
+    double *gpk = gp + k0 * 3 * n, *gsk = gs + k0 * 8 * m;
+    if (kk == 1) backward<1>(points.typed_data(), n, targets, s, blocks, wk, gpk, gsk, th);
+    else if (kk == 2) backward<2>(points.typed_data(), n, targets, s, blocks, wk, gpk, gsk, th);
+    else backward<3>(points.typed_data(), n, targets, s, blocks, wk, gpk, gsk, th);
+  }
   return ffi::Error::Success();
 }
 

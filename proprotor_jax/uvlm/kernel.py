@@ -217,9 +217,33 @@ def _native_fwd(points, rows, tranges, sranges):
     return _native_call(_native.FORWARD_TARGET, points, rows, tranges, sranges), (points, rows, tranges, sranges)
 
 
+@jax.custom_batching.custom_vmap
+def _native_backward(points, rows, tranges, sranges, ct):
+    return _native_call(_native.BACKWARD_TARGET, points, rows, tranges, sranges, ct)
+
+
+@_native_backward.def_vmap
+def _native_backward_vmap(axis_size, in_batched, points, rows, tranges, sranges, ct):
+    """Batching rule of the reverse sweep. Several cotangents of one forward call (the
+    problem's ``jax.vmap(vjp)`` over thrust, torque and OASPL) go to the kernel as one stack
+    (K, n, 3): it shares the pair geometry between them. Anything else batched (other
+    geometry per batch element) runs the calls one after the other."""
+    *geometry_batched, ct_batched = in_batched
+    if ct_batched and not any(geometry_batched):
+        n, m = points.shape[0], rows.shape[1]
+        shapes = (jax.ShapeDtypeStruct((axis_size, n, 3), points.dtype),
+                  jax.ShapeDtypeStruct((axis_size, 8, m), rows.dtype))
+        out = jax.ffi.ffi_call(_native.BACKWARD_TARGET, shapes)(
+            points, rows, tranges, sranges, ct, threads=np.int64(_native.num_threads()))
+        return out, (True, True)
+    args = (points, rows, tranges, sranges, ct)
+    stacked = tuple(a if b else jnp.broadcast_to(a, (axis_size,) + a.shape) for a, b in zip(args, in_batched))
+    return jax.lax.map(lambda a: _native_backward(*a), stacked), (True, True)
+
+
 def _native_bwd(res, ct):
     points, rows, tranges, sranges = res
-    g_points, g_rows = _native_call(_native.BACKWARD_TARGET, points, rows, tranges, sranges, ct)
+    g_points, g_rows = _native_backward(points, rows, tranges, sranges, ct)
     return g_points, g_rows, None, None
 
 
