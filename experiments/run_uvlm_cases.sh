@@ -7,6 +7,7 @@
 #
 #   bash experiments/run_uvlm_cases.sh                  # cases 2-6 and case 2 with auglag
 #   CASES="case2 case3" bash experiments/run_uvlm_cases.sh
+#   RESULTS=/tmp/rerun bash experiments/run_uvlm_cases.sh   # fresh runs elsewhere (timings)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python}
@@ -14,7 +15,7 @@ for case in ${CASES:-case2 case3 case4 case5 case6 case2_auglag}; do
   config=experiments/${case%_auglag}.toml
   method=()
   [[ $case == *_auglag ]] && method=(--method auglag)
-  out=experiments/results/$case
+  out=${RESULTS:-experiments/results}/$case
   mkdir -p "$out"
   echo "== $case ($config ${method[*]}) $(date -u +%FT%TZ)"
   "$PY" -m proprotor_jax.cli optimize "$config" --out "$out" --resume "${method[@]}" 2>&1 | tee -a "$out/run.log"
