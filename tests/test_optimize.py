@@ -73,6 +73,26 @@ def test_history_written_per_iteration(case1_runs):
     np.testing.assert_allclose(records[-1]["x"], res.x, atol=1e-10)
 
 
+def test_slsqp_stops_at_the_first_verified_kkt_point(case1_runs):
+    """SLSQP stops at the first iterate that meets the KKT tolerances and has no tie the
+    one-sided check rejects, instead of running on to scipy's own objective-change test.
+    Every earlier iterate meeting the tolerances must carry ties (case 1: chord points 5-6 on
+    the lower bound, which the check rejects)."""
+    from proprotor_jax.optimizers.ties import tied_points_on_bounds
+
+    prob, res, _, out = case1_runs
+    records = read_history(out / "slsqp.jsonl")
+    assert res.message == f"KKT tolerances met at iteration {res.iterations}"
+    meets = [r["stationarity"] <= 1e-6 and r["feasibility"] <= 1e-8 for r in records]
+    assert meets[-1]
+    earlier = [r for r, m in zip(records[:-1], meets[:-1]) if m]
+    print(f"stopped at iteration {res.iterations}; earlier KKT iterates with ties: "
+          f"{[r['iteration'] for r in earlier]}")
+    for r in earlier:
+        tied, _ = tied_points_on_bounds(prob, np.asarray(r["x"]))
+        assert tied
+
+
 def test_resume_after_a_kill_gives_the_same_result(case1_runs, tmp_path):
     """Keep only the first third of the history (as a killed run leaves it, with a torn last
     line), resume, and compare with the uninterrupted run."""

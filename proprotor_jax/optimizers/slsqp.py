@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from types import SimpleNamespace
 
 import numpy as np
 from scipy.optimize import minimize
@@ -52,6 +53,19 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
         if history is not None:
             history.append(rec)
         show(rec)
+        # Stop at the first iterate that meets the KKT tolerances (as SNOPT stops on its
+        # optimality tolerance), unless it has ties the one-sided check cannot settle: SLSQP's
+        # own test (ftol on the objective change) otherwise runs on for tens of iterations on
+        # the flat optima of the vortex-lattice cases.
+        if rec["stationarity"] <= stationarity_tol and rec["feasibility"] <= feasibility_tol:
+            x = np.clip(np.asarray(xk, float), lower, upper)
+            tied, on_bounds = tied_points_on_bounds(prob, x)
+            if not tied:
+                raise _KKTPointReached(x, count["it"], None, None)
+            if on_bounds:
+                passed, record, k = tie_check_passes(x)
+                if passed:
+                    raise _KKTPointReached(x, count["it"], record, k)
 
     lower, upper = prob.bounds
     bounds = list(zip(lower, upper))
@@ -78,21 +92,34 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
             return _result(prob, x_inc, True, f"kept the KKT point of iteration {incumbent['iteration']} "
                            "from the history: its ties pass the one-sided check", iteration_offset,
                            offset, t0, history, stationarity_tol, feasibility_tol, check, k_inc)
-    res = minimize(fun, np.asarray(x0, float), jac=True, method="SLSQP", bounds=bounds,
-                   constraints=constraints, callback=callback, options={"maxiter": maxiter, "ftol": ftol})
+    def solve(start):
+        """scipy's SLSQP from ``start``; (result, early stop or None)."""
+        first = count["it"]
+        try:
+            return minimize(fun, np.asarray(start, float), jac=True, method="SLSQP", bounds=bounds,
+                            constraints=constraints, callback=callback,
+                            options={"maxiter": maxiter, "ftol": ftol}), None
+        except _KKTPointReached as stop:
+            done = SimpleNamespace(x=stop.x, success=True, nit=stop.iteration - first,
+                                   message=f"KKT tolerances met at iteration {stop.iteration}")
+            return done, stop
+
+    res, stop = solve(x0)
     nit = int(res.nit)
     # PCHIP's limiter is not differentiable where neighbouring control points tie (e.g. two
     # chord points both at the lower bound), and SLSQP can stop there on the derivative of the
     # wrong side. Ties on bounds are settled by the one-sided check (one gradient per tied
     # point); otherwise restart from the tie pulled apart and keep the restart if it is better.
     checked_x = np.clip(res.x, lower, upper)
-    passed, tie_check, k_checked = tie_check_passes(checked_x) if res.success else (False, None, None)
+    if stop is not None:  # checked in the callback: no ties, or ties that pass
+        passed, tie_check, k_checked = True, stop.tie_check, stop.kkt
+    else:
+        passed, tie_check, k_checked = tie_check_passes(checked_x) if res.success else (False, None, None)
     for _ in range(0 if (incumbent is not None or passed) else 3):
         nudged = _separate_ties(prob, np.clip(res.x, lower, upper))
         if nudged is None:
             break
-        retry = minimize(fun, nudged, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
-                         callback=callback, options={"maxiter": maxiter, "ftol": ftol})
+        retry, _ = solve(nudged)
         nit += int(retry.nit)
         f_old = prob.objective_and_constraints(np.clip(res.x, lower, upper), gradients=False)[0]
         f_new, g_new, _, _ = prob.objective_and_constraints(np.clip(retry.x, lower, upper), gradients=False)
@@ -115,6 +142,15 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
         k = k_checked
     return _result(prob, x, optimizer_ok, message, nit + iteration_offset, offset, t0, history,
                    stationarity_tol, feasibility_tol, tie_check, k)
+
+
+class _KKTPointReached(Exception):
+    """Raised from the SLSQP callback at an iterate that meets the KKT tolerances (and whose
+    ties, if any, pass the one-sided check); carries the point and the check's results."""
+
+    def __init__(self, x, iteration, tie_check, kkt):
+        super().__init__(f"KKT tolerances met at iteration {iteration}")
+        self.x, self.iteration, self.tie_check, self.kkt = x, iteration, tie_check, kkt
 
 
 def _result(prob, x, optimizer_ok, message, iterations, offset, t0, history, stationarity_tol,
