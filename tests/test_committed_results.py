@@ -1,6 +1,7 @@
 """Every committed optimization result re-evaluates at its final design.
 
-For each experiments/results/<case>/result.json: rebuild the case's problem from its config,
+For each experiments/results/<case>/result.json (and each timing rerun,
+experiments/results/timing_reruns/<case>/result.json): rebuild the case's problem from its config,
 evaluate the committed final design, and check that
 
 - the model gives the committed efficiency, thrust and torque (and OASPL when reported);
@@ -34,10 +35,11 @@ FEASIBILITY_ACCEPT = 1e-6
 
 def _committed():
     params = []
-    for path in sorted(RESULTS.glob("*/result.json")):
+    # the committed runs, and the fresh timing reruns of experiments/results/timing_reruns/
+    for path in sorted(RESULTS.glob("*/result.json")) + sorted(RESULTS.glob("timing_reruns/*/result.json")):
         result = json.loads(path.read_text())
         marks = [pytest.mark.slow] if result["model"] != "bemt" else []
-        params.append(pytest.param(path, id=path.parent.name, marks=marks))
+        params.append(pytest.param(path, id=str(path.parent.relative_to(RESULTS)), marks=marks))
     return params
 
 
