@@ -59,13 +59,11 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
         # the flat optima of the vortex-lattice cases.
         if rec["stationarity"] <= stationarity_tol and rec["feasibility"] <= feasibility_tol:
             x = np.clip(np.asarray(xk, float), lower, upper)
-            tied, on_bounds = tied_points_on_bounds(prob, x)
-            if not tied:
+            if not tied_points_on_bounds(prob, x)[0]:
                 raise _KKTPointReached(x, count["it"], None, None)
-            if on_bounds:
-                passed, record, k = tie_check_passes(x)
-                if passed:
-                    raise _KKTPointReached(x, count["it"], record, k)
+            passed, record, k = tie_check_passes(x)  # False for ties off the bounds
+            if passed:
+                raise _KKTPointReached(x, count["it"], record, k)
 
     lower, upper = prob.bounds
     bounds = list(zip(lower, upper))

@@ -199,11 +199,15 @@ def _segment_rows(segments: Segments):
 
 
 def _native_call(target, points, rows, tranges, sranges, *cts):
+    """The FFI call; a backward call with a stacked cotangent (K, n, 3) returns stacked
+    cotangents (K, n, 3) and (K, 8, m)."""
     n = points.shape[0]
     if target == _native.FORWARD_TARGET:
         shapes = jax.ShapeDtypeStruct((n, 3), points.dtype)
     else:
-        shapes = (jax.ShapeDtypeStruct((n, 3), points.dtype), jax.ShapeDtypeStruct(rows.shape, rows.dtype))
+        stack = cts[0].shape[:-2]  # () or (K,)
+        shapes = (jax.ShapeDtypeStruct(stack + (n, 3), points.dtype),
+                  jax.ShapeDtypeStruct(stack + rows.shape, rows.dtype))
     return jax.ffi.ffi_call(target, shapes, vmap_method="sequential")(
         points, rows, tranges, sranges, *cts, threads=np.int64(_native.num_threads()))
 
@@ -230,12 +234,7 @@ def _native_backward_vmap(axis_size, in_batched, points, rows, tranges, sranges,
     geometry per batch element) runs the calls one after the other."""
     *geometry_batched, ct_batched = in_batched
     if ct_batched and not any(geometry_batched):
-        n, m = points.shape[0], rows.shape[1]
-        shapes = (jax.ShapeDtypeStruct((axis_size, n, 3), points.dtype),
-                  jax.ShapeDtypeStruct((axis_size, 8, m), rows.dtype))
-        out = jax.ffi.ffi_call(_native.BACKWARD_TARGET, shapes)(
-            points, rows, tranges, sranges, ct, threads=np.int64(_native.num_threads()))
-        return out, (True, True)
+        return _native_call(_native.BACKWARD_TARGET, points, rows, tranges, sranges, ct), (True, True)
     args = (points, rows, tranges, sranges, ct)
     stacked = tuple(a if b else jnp.broadcast_to(a, (axis_size,) + a.shape) for a, b in zip(args, in_batched))
     return jax.lax.map(lambda a: _native_backward(*a), stacked), (True, True)
