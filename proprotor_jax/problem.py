@@ -224,6 +224,7 @@ class _Cache:
     jacobian: np.ndarray | None = None
     station_g: np.ndarray | None = None  # per-station concavity rows (concavity_form "stations")
     station_dg: np.ndarray | None = None
+    reported_oaspl: float | None = None  # dB; OASPL of the reports when it is not a constraint
 
 
 def case_settings(case: str, **overrides) -> CaseSettings:
@@ -251,8 +252,8 @@ class DesignProblem:
         if settings.acoustic and not acoustics_available():
             raise ValueError("settings: acoustic = true needs proprotor_jax.acoustics, which is not available")
         self.settings = settings
-        # OASPL enters the optimized function only when constrained; reports get it from a
-        # separate forward-only function compiled on first use (keeps case 1 compiling fast)
+        # OASPL is differentiated only when constrained; otherwise (track_oaspl) the compiled
+        # function returns it from the same forward pass, undifferentiated, for the reports
         self._with_oaspl = settings.acoustic
         self._report_oaspl = settings.track_oaspl and acoustics_available()
         self._oaspl_fn = None
@@ -263,7 +264,8 @@ class DesignProblem:
         # resolved before compilation so that a bad reference fails fast
         self._x_reference = (None if settings.reference_design is None else self._scaled_within_bounds(
             _design_from_source(settings.reference_design, settings, "reference_design"), "reference_design"))
-        self._outputs_and_jacobian = _compiled_outputs_and_jacobian(settings, self._with_oaspl)
+        self._outputs_and_jacobian = _compiled_outputs_and_jacobian(settings, self._with_oaspl,
+                                                                    self._report_oaspl)
         self._details = None
         self._cache = _Cache()
         self._station_rows = (_compiled_station_concavity(settings)
@@ -365,14 +367,16 @@ class DesignProblem:
         x = self._check_x(x)
         c = self._cache
         if c.x is None or not np.array_equal(c.x, x):
-            values, jac = self._outputs_and_jacobian(jnp.asarray(x))
-            values, jac = np.asarray(values), np.asarray(jac)
+            values, jac, reported_oaspl = self._outputs_and_jacobian(jnp.asarray(x))
+            values, jac, reported_oaspl = np.asarray(values), np.asarray(jac), float(reported_oaspl)
             if not np.all(np.isfinite(values)) or not np.all(np.isfinite(jac)):
                 raise FloatingPointError(f"non-finite model output at x = {x.tolist()}: {values}")
+            if self._report_oaspl and not self._with_oaspl and not np.isfinite(reported_oaspl):
+                raise FloatingPointError(f"non-finite OASPL at x = {x.tolist()}")
             station_g = station_dg = None
             if self._station_rows is not None:
                 station_g, station_dg = (np.asarray(a) for a in self._station_rows(jnp.asarray(x)))
-            self._cache = _Cache(x.copy(), values, jac, station_g, station_dg)
+            self._cache = _Cache(x.copy(), values, jac, station_g, station_dg, reported_oaspl)
             self.num_evaluations += 1
             self.num_gradient_evaluations += 1
         return self._cache.values, self._cache.jacobian
@@ -442,7 +446,7 @@ class DesignProblem:
         values, _ = self._evaluate_cached(x, need_jacobian=False)
         out = dict(zip(OUTPUT_NAMES, values.tolist()))
         if not self._with_oaspl:
-            out["oaspl"] = self.oaspl(x) if self._report_oaspl else None
+            out["oaspl"] = self._cache.reported_oaspl if self._report_oaspl else None
         design = self.design_from_x(x)
         c = self._cache
         f, g, _, _ = self._assemble(values, np.zeros((len(values), self.num_variables)), c.station_g)
@@ -491,8 +495,9 @@ def _design_from_scaled(x, settings: CaseSettings) -> Design:
 
 
 @functools.lru_cache(maxsize=32)
-def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool):
-    """The one compiled function of a case: x -> (outputs (7,), d outputs / dx (7, 13)).
+def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool, report_oaspl: bool):
+    """The one compiled function of a case: x -> (outputs (7,), d outputs / dx (7, 13),
+    reported OASPL [dB] (NaN unless ``report_oaspl`` and not ``with_oaspl``)).
 
     Cached by the (frozen, hashable) settings, so every DesignProblem of the same case in a
     process shares one compilation. One forward pass of the model and one vectorized reverse
@@ -501,10 +506,15 @@ def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool):
     are chained on by forward mode, which costs nothing next to the model.
     """
     primary_names = ("thrust", "torque", "oaspl") if with_oaspl else ("thrust", "torque")
+    # OASPL for the reports, when it is not a constraint: computed in the same forward pass
+    # from the same loads, never differentiated (no cotangent), so it costs the F1A forward
+    # only instead of a second run of the aerodynamic model
+    reported = report_oaspl and not with_oaspl
 
     def primary_vector(x):
-        out = aerodynamics_and_noise(_design_from_scaled(x, settings), settings, with_oaspl=with_oaspl)
-        return jnp.stack([out[k] for k in primary_names])
+        out = aerodynamics_and_noise(_design_from_scaled(x, settings), settings,
+                                     with_oaspl=with_oaspl or reported)
+        return jnp.stack([out[k] for k in primary_names]), jax.lax.stop_gradient(out["oaspl"])
 
     def output_vector(x, primary):
         oaspl = primary[2] if with_oaspl else jnp.zeros(())
@@ -512,10 +522,11 @@ def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool):
         return jnp.stack([out[k] for k in OUTPUT_NAMES])
 
     def outputs_and_jacobian(x):
-        primary, vjp = jax.vjp(primary_vector, x)
+        primary, vjp, oaspl = jax.vjp(primary_vector, x, has_aux=True)
         d_primary = jax.vmap(vjp)(jnp.eye(primary.shape[0]))[0]  # (n_primary, 13)
         d_x, d_p = jax.jacfwd(output_vector, argnums=(0, 1))(x, primary)
-        return output_vector(x, primary), d_x + d_p @ d_primary
+        reported_oaspl = oaspl if reported else jnp.full((), jnp.nan)
+        return output_vector(x, primary), d_x + d_p @ d_primary, reported_oaspl
 
     return jax.jit(outputs_and_jacobian)
 

@@ -141,6 +141,22 @@ def test_one_compilation_serves_many_points(case1):
     assert case1._outputs_and_jacobian._cache_size() == max(before, 1)
 
 
+def test_reported_oaspl_comes_from_the_same_evaluation(case1):
+    """Case 1 does not constrain OASPL; its reports take it from the compiled function's
+    forward pass (no second model run). It must equal the separately compiled forward-only
+    OASPL, and the Jacobian must not change by carrying it."""
+    x = np.full(13, 0.45)
+    n0 = case1.num_evaluations
+    reported = case1.evaluate(x)["oaspl"]
+    assert case1.num_evaluations == n0 + 1
+    assert np.isfinite(reported) and 60.0 < reported < 120.0
+    assert abs(reported - case1.oaspl(x)) < 1e-9
+    quiet = DesignProblem(CaseSettings(name="quiet", track_oaspl=False))
+    assert quiet.evaluate(x)["oaspl"] is None
+    np.testing.assert_allclose(quiet.objective_and_constraints(x)[2], case1.objective_and_constraints(x)[2],
+                               rtol=1e-13, atol=1e-15)
+
+
 def test_cache_by_x(case1):
     x = np.full(13, 0.4)
     n0 = case1.num_evaluations
