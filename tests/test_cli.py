@@ -25,7 +25,7 @@ def test_optimize_case1_writes_results(case1_problem, tmp_path, capsys):
     assert record["final"]["oaspl"] < record["initial"]["oaspl"]
     assert (out / "design.png").stat().st_size > 10_000 and (out / "convergence.png").stat().st_size > 10_000
     lines = (out / "history.jsonl").read_text().splitlines()
-    assert len(lines) == record["iterations"]
+    assert len(lines) == record["iterations"] + 1  # iteration 0: the start point
     summary = json.loads(capsys.readouterr().out)
     assert summary["success"] is True
     # figures can be redrawn from the files alone

@@ -66,8 +66,12 @@ def test_auglag_reaches_the_slsqp_optimum(case1_runs):
 def test_history_written_per_iteration(case1_runs):
     _, res, _, out = case1_runs
     records = read_history(out / "slsqp.jsonl")
-    assert len(records) == res.iterations
-    assert [r["iteration"] for r in records] == list(range(1, res.iterations + 1))
+    # iteration 0 is the start point, then one record per SLSQP iteration: the iterate its
+    # line search accepted (or, for the last one, the trial point that met the KKT stop)
+    assert [r["iteration"] for r in records] == list(range(0, res.iterations + 1))
+    np.testing.assert_allclose(records[0]["x"], res.history[0]["x"])
+    np.testing.assert_allclose(records[0]["x"], case1_runs[0].initial_point(), atol=1e-15)
+    assert not any(r.get("line_search_trial") for r in records[:-1])
     for key in ("x", "objective", "constraints", "stationarity", "feasibility", "rpm", "efficiency"):
         assert key in records[-1]
     np.testing.assert_allclose(records[-1]["x"], res.x, atol=1e-10)
@@ -109,7 +113,7 @@ def test_resume_after_a_kill_gives_the_same_result(case1_runs, tmp_path):
     assert abs(e_full - e_res) < 1e-8
     np.testing.assert_allclose(resumed.x, res.x, atol=1e-4)
     after = read_history(path)
-    assert after[keep]["iteration"] == keep + 1
+    assert after[keep]["iteration"] == keep  # records 0 .. keep - 1 were kept
     # evaluation counts continue those of the killed run instead of restarting
     assert after[keep]["function_evaluations"] > after[keep - 1]["function_evaluations"]
     assert resumed.function_evaluations >= after[-1]["function_evaluations"]

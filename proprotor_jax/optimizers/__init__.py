@@ -23,6 +23,9 @@ def optimize(prob, method: str = "slsqp", x0=None, history_path=None, resume: bo
         method: "slsqp" (scipy SLSQP) or "auglag" (augmented Lagrangian, optax inner solver).
         x0: starting point (scaled); default ``prob.initial_point()``.
         history_path: JSON-lines file written one record per iteration (None: kept in memory).
+            SLSQP: iteration 0 is the start point, then each iterate its line search accepted
+            (scipy's callback sees line-search trial points, which are not recorded unless
+            the run stops at one on the KKT test: that record carries ``line_search_trial``).
         resume: continue from the last record of ``history_path`` (same result as an
             uninterrupted run, to the optimizer's tolerance). SLSQP: when an earlier record
             already met the KKT tolerances (the run was stopped in its tie restart), the

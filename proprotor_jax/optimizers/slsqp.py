@@ -32,8 +32,19 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     ineq = [i for i, k in enumerate(prob.constraint_kinds) if k == "ineq"]
 
     def fun(x):
-        f, _, df, _ = prob.objective_and_constraints(x, gradients=True)
-        return f, df
+        return prob.objective_and_constraints(x, gradients=False)[0]
+
+    # scipy's SLSQP calls its callback at the first trial point of each line search, before
+    # the line search accepts or rejects it (scipy issue #17648), but asks for gradients only
+    # at the iterates it has accepted. So the history's records are made where the gradient
+    # is requested (the model's cache still holds that point) and written at the next
+    # callback; the trial point the callback sees is checked for the KKT stop only.
+    pending = {"record": None}
+
+    def jac(x):
+        _, _, df, _ = prob.objective_and_constraints(x, gradients=True)
+        pending["record"] = make_record(prob, -1, x, t0, evaluation_offset=offset)
+        return df
 
     def cons(idx, sign):
         return {
@@ -45,25 +56,57 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
 
     constraints = ([cons(eq, 0)] if eq else []) + ([cons(ineq, 1)] if ineq else [])
     show = Progress(progress, "slsqp")
-    count = {"it": iteration_offset}
+    count = {"it": iteration_offset, "last_x": None}
+    if history is not None and history.records:
+        count["last_x"] = np.asarray(history.records[-1]["x"], float)
 
-    def callback(xk):
-        count["it"] += 1
-        rec = make_record(prob, count["it"], xk, t0, evaluation_offset=offset)
+    def write(rec, **extra):
+        """Append ``rec`` (label: the next iteration number) unless it repeats the last point."""
+        x = np.asarray(rec["x"], float)
+        if count["last_x"] is not None and np.array_equal(x, count["last_x"]):
+            return False
+        if count["last_x"] is not None or iteration_offset:
+            count["it"] += 1  # the first record of a fresh run is iteration 0: the start point
+        rec = dict(rec, iteration=count["it"], **extra)
+        count["last_x"] = x
         if history is not None:
             history.append(rec)
         show(rec)
-        # Stop at the first iterate that meets the KKT tolerances (as SNOPT stops on its
+        return True
+
+    def kkt_stop(x, stat, feas):
+        """_KKTPointReached at x if x meets the KKT tolerances and its ties, if any, pass the
+        one-sided check; else None."""
+        # Stop at the first point that meets the KKT tolerances (as SNOPT stops on its
         # optimality tolerance), unless it has ties the one-sided check cannot settle: SLSQP's
         # own test (ftol on the objective change) otherwise runs on for tens of iterations on
         # the flat optima of the vortex-lattice cases.
-        if rec["stationarity"] <= stationarity_tol and rec["feasibility"] <= feasibility_tol:
-            x = np.clip(np.asarray(xk, float), lower, upper)
+        if stat <= stationarity_tol and feas <= feasibility_tol:
+            x = np.clip(np.asarray(x, float), lower, upper)
             if not tied_points_on_bounds(prob, x)[0]:
-                raise _KKTPointReached(x, count["it"], None, None)
+                return _KKTPointReached(x, count["it"], None, None)
             passed, record, k = tie_check_passes(x)  # False for ties off the bounds
             if passed:
-                raise _KKTPointReached(x, count["it"], record, k)
+                return _KKTPointReached(x, count["it"], record, k)
+        return None
+
+    def callback(xk):
+        accepted = pending["record"]
+        if accepted is not None:
+            pending["record"] = None
+            write(accepted)
+            stop = kkt_stop(accepted["x"], accepted["stationarity"], accepted["feasibility"])
+            if stop is not None:
+                raise stop
+        # the trial point was just evaluated (cached): its KKT measures cost no model run.
+        # Recorded only when the run stops there; otherwise its record is made if and when
+        # the line search accepts it.
+        trial = make_record(prob, -1, xk, t0, evaluation_offset=offset)
+        stop = kkt_stop(xk, trial["stationarity"], trial["feasibility"])
+        if stop is not None:
+            write(trial, line_search_trial=True)
+            stop.iteration = count["it"]
+            raise stop
 
     lower, upper = prob.bounds
     bounds = list(zip(lower, upper))
@@ -94,13 +137,18 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
         """scipy's SLSQP from ``start``; (result, early stop or None)."""
         first = count["it"]
         try:
-            return minimize(fun, np.asarray(start, float), jac=True, method="SLSQP", bounds=bounds,
-                            constraints=constraints, callback=callback,
-                            options={"maxiter": maxiter, "ftol": ftol}), None
+            res = minimize(fun, np.asarray(start, float), jac=jac, method="SLSQP", bounds=bounds,
+                           constraints=constraints, callback=callback,
+                           options={"maxiter": maxiter, "ftol": ftol})
         except _KKTPointReached as stop:
             done = SimpleNamespace(x=stop.x, success=True, nit=stop.iteration - first,
                                    message=f"KKT tolerances met at iteration {stop.iteration}")
             return done, stop
+        # SLSQP's final point: converged (no gradient is requested there), out of iterations
+        # or stopped by its line search; recorded unless it is the last record already
+        pending["record"] = None
+        write(make_record(prob, -1, np.clip(res.x, lower, upper), t0, evaluation_offset=offset))
+        return res, None
 
     res, stop = solve(x0)
     nit = int(res.nit)
