@@ -5,7 +5,9 @@ Case: the study's baseline propeller (pj.rotor_from_design(pj.baseline_design())
 ISA sea level, no Mach correction.
 
 Rows (times after compilation; best and median of repeats; compile time separate):
-* solve: thrust and efficiency from pj.bemt.solve;
+* solve: thrust and efficiency from pj.bemt.solve, with the native root finder (when it
+  builds) and with the pure-JAX one in the same run (the ratio is the machine-independent
+  number);
 * solve + gradient: d(efficiency, thrust)/d(chord (20), twist (20), omega) by reverse mode
   (jax.jacrev, implicit-function derivatives of the inflow angles); also with a
   single-Reynolds-number polar (the Re = 2e5 row), to show the cost of the Re-dependent lookup;
@@ -56,17 +58,34 @@ def main():
     args = parser.parse_args()
     rotor = pj.rotor_from_design(pj.baseline_design())
 
-    def metrics(chord, twist, omega):
-        sol = pj.bemt.solve(_with(rotor, chord, twist), V_INF, omega)
-        return jnp.stack([sol.efficiency, sol.thrust])
+    from proprotor_jax.bemt import native
+
+    native_ok = native.available()
+    finder = "native" if native_ok else "jax"
+
+    def metrics_with(root_finder):
+        def metrics(chord, twist, omega):
+            sol = pj.bemt.solve(_with(rotor, chord, twist), V_INF, omega, root_finder=root_finder)
+            return jnp.stack([sol.efficiency, sol.thrust])
+        return metrics
+
+    metrics = metrics_with(finder)
+
+    def value_and_gradient(f):
+        return jax.jit(lambda c, t, o: (f(c, t, o), jax.jacrev(f, argnums=(0, 1, 2))(c, t, o)))
 
     value = jax.jit(metrics)
-    value_grad = jax.jit(lambda c, t, o: (metrics(c, t, o),
-                                          jax.jacrev(metrics, argnums=(0, 1, 2))(c, t, o)))
+    value_grad = value_and_gradient(metrics)
     x = (rotor.chord, rotor.twist, jnp.asarray(OMEGA))
-    rows = [("solve (efficiency, thrust)", *_timed(value, *x, repeats=args.repeats), 1),
-            ("solve + gradient wrt chord, twist, omega", *_timed(value_grad, *x,
-                                                                 repeats=args.repeats), 1)]
+    rows = [(f"solve (efficiency, thrust), {finder} roots", *_timed(value, *x, repeats=args.repeats), 1),
+            (f"solve + gradient, {finder} roots", *_timed(value_grad, *x, repeats=args.repeats), 1)]
+    if native_ok:  # the pure-JAX root finder in the same run, for the ratio
+        rows += [("solve (efficiency, thrust), JAX roots", *_timed(jax.jit(metrics_with("jax")), *x,
+                                                                  repeats=args.repeats), 1),
+                 ("solve + gradient, JAX roots", *_timed(value_and_gradient(metrics_with("jax")), *x,
+                                                         repeats=args.repeats), 1)]
+    else:
+        print(f"native root finder unavailable ({native.unavailable_reason()}): JAX roots only")
 
     # the same rotor with a single-Reynolds-number polar (the NACA 0012 row at Re = 2e5): the
     # Re-dependent lookup's share of the cost
@@ -77,7 +96,7 @@ def main():
                             rotor.tip_radius, rotor.num_blades, polar=single)
 
     def metrics_single(chord, twist, omega):
-        sol = pj.bemt.solve(_with(rotor_single, chord, twist), V_INF, omega)
+        sol = pj.bemt.solve(_with(rotor_single, chord, twist), V_INF, omega, root_finder=finder)
         return jnp.stack([sol.efficiency, sol.thrust])
 
     single_grad = jax.jit(lambda c, t, o: (metrics_single(c, t, o),
@@ -126,6 +145,10 @@ def main():
     for name, comp, best, med, count in rows:
         per = f"{best / count * 1e6:13.2f}" if count > 1 else f"{'':13s}"
         print(f"{name:45s} {comp:11.2f} {best * 1e3:10.3f} {med * 1e3:11.3f} {per}")
+    if native_ok:
+        t = {name: best for name, _, best, _, _ in rows}
+        print(f"native / JAX root finder, best times: value {t['solve (efficiency, thrust), native roots'] / t['solve (efficiency, thrust), JAX roots']:.2f}, "
+              f"value + gradient {t['solve + gradient, native roots'] / t['solve + gradient, JAX roots']:.2f}")
     for name, comp, best, med, count in rows:
         if count > 1:
             print(f"{name}: {count / best:,.0f} designs/s (best)")

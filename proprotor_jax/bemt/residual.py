@@ -52,6 +52,7 @@ class Config(NamedTuple):
     bracket_points: int = 10
     iterations: int = 100
     subdivisions: int = 16
+    root_finder: str = "auto"  # "auto", "native" or "jax" (see bemt.solve)
 
 
 class StationInputs(eqx.Module):

@@ -18,6 +18,10 @@
    d out = dout/dx . dx + dout/dphi dphi*; the iterations are never differentiated. The rule
    is linear in the tangents, so reverse mode (grad, jacrev) follows by JAX's transposition.
 
+Steps 1-2 run natively when they can (:mod:`.native`, ``root_finder="auto"``): the same
+bracket and subdivision, then Brent's method instead of Newton, in one XLA FFI call; the roots
+agree with this module's to round-off and step 3 is unchanged.
+
 A station without a sign change (no bracket) gets ``found = 0``; its phi is the sampled
 angle with the smallest |R| (finite, flagged, never a silent zero).
 """
@@ -186,6 +190,13 @@ def refine(found, xa, fa, xb, fb, inp: StationInputs, cfg: Config):
 
 
 def _solve_phi(cfg: Config, inp: StationInputs):
+    if cfg.root_finder != "jax":
+        from . import native
+
+        if native.supports(inp):
+            return native.solve_phi(cfg, inp)
+        if cfg.root_finder == "native":
+            raise ValueError("root_finder: 'native' needs one shared Polar with at most 64 Reynolds rows")
     found, xa, fa, xb, fb, x_best = bracket(inp, cfg)
     xa, fa, xb, fb = subdivide(xa, fa, xb, fb, inp, cfg)
     phi = refine(found, xa, fa, xb, fb, inp, cfg)

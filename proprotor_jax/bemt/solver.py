@@ -183,11 +183,23 @@ def _check_int(value, name, minimum):
     return int(value)
 
 
-def _config(turbine, tip_loss, mach_correction, reynolds_correction, bracket_points, iterations):
+ROOT_FINDERS = ("auto", "native", "jax")
+
+
+def _config(turbine, tip_loss, mach_correction, reynolds_correction, bracket_points, iterations,
+            root_finder="auto"):
     for name, flag in (("turbine", turbine), ("mach_correction", mach_correction)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ValueError(f"{name} must be True or False, got {flag!r}")
+    if root_finder not in ROOT_FINDERS:
+        raise ValueError(f"root_finder must be one of {ROOT_FINDERS}, got {root_finder!r}")
+    if root_finder == "native":
+        from . import native
+
+        if not native.available():
+            raise ValueError(f"root_finder: the native root finder is unavailable ({native.unavailable_reason()})")
     return Config(
+        root_finder=root_finder,
         turbine=bool(turbine),
         tip=corrections.tip_loss_mode(tip_loss),
         reynolds=corrections.check_reynolds_correction(reynolds_correction),
@@ -224,7 +236,8 @@ def _check_mach(mach_correction, inp):
 def solve_inflow(rotor: Rotor, vx, vy, air: Atmosphere | None = None, *, omega, v_inf,
                  mach_correction: bool = False, turbine: bool = False, tip_loss=True,
                  reynolds_correction=None, pitch=0.0, quadrature: str = "trapezoid",
-                 bracket_points: int = 10, iterations: int = 100) -> BEMTSolution:
+                 bracket_points: int = 10, iterations: int = 100,
+                 root_finder: str = "auto") -> BEMTSolution:
     """BEMT with a general per-station inflow (vx, vy) (n,) [m/s] (see :mod:`.inflow`).
 
     ``omega`` [rad/s] and ``v_inf`` [m/s] are used only for power, efficiency and the
@@ -235,7 +248,7 @@ def solve_inflow(rotor: Rotor, vx, vy, air: Atmosphere | None = None, *, omega, 
     if quadrature not in QUADRATURES:
         raise ValueError(f"quadrature must be one of {QUADRATURES}, got {quadrature!r}")
     cfg = _config(turbine, tip_loss, mach_correction, reynolds_correction, bracket_points,
-                  iterations)
+                  iterations, root_finder)
     n = rotor.num_stations
     for name, val in (("vx", vx), ("vy", vy)):
         if np.shape(val) != (n,):
@@ -259,7 +272,7 @@ def solve_inflow(rotor: Rotor, vx, vy, air: Atmosphere | None = None, *, omega, 
 def solve(rotor: Rotor, v_inf, omega, air: Atmosphere | None = None, *,
           mach_correction: bool = False, turbine: bool = False, tip_loss=True,
           reynolds_correction=None, pitch=0.0, quadrature: str = "trapezoid",
-          bracket_points: int = 10, iterations: int = 100) -> BEMTSolution:
+          bracket_points: int = 10, iterations: int = 100, root_finder: str = "auto") -> BEMTSolution:
     """Blade element momentum solution of a rotor in uniform axial flow (CCBlade.jl v1.0).
 
     Args:
@@ -281,8 +294,13 @@ def solve(rotor: Rotor, v_inf, omega, air: Atmosphere | None = None, *,
         pitch: collective pitch [rad] added to the twist.
         quadrature: "trapezoid" (CCBlade's thrusttorque, default) or "segments".
         bracket_points: samples per quadrant in the bracket search (CCBlade.jl v1.0: 10).
-        iterations: cap on the safeguarded Newton iterations after bracketing (the loop stops
-            earlier once every station has converged to round-off; typically 4-6).
+        iterations: cap on the refinement iterations after bracketing (the loop stops
+            earlier once every station has converged to round-off; typically 4-6 Newton
+            steps in JAX, 5-10 Brent steps natively).
+        root_finder: "auto" (the native root finder of :mod:`.native` when it is built and
+            the rotor has one shared polar, else JAX), "native" (ValueError if unavailable)
+            or "jax". Same roots to round-off; derivatives always come from the JAX residual
+            by the implicit function theorem.
 
     Returns:
         :class:`BEMTSolution`. Works under jit, grad (implicit-function derivatives of the
@@ -301,7 +319,7 @@ def solve(rotor: Rotor, v_inf, omega, air: Atmosphere | None = None, *,
                         mach_correction=mach_correction, turbine=turbine, tip_loss=tip_loss,
                         reynolds_correction=reynolds_correction, pitch=pitch,
                         quadrature=quadrature, bracket_points=bracket_points,
-                        iterations=iterations)
+                        iterations=iterations, root_finder=root_finder)
 
 
 __all__ = ["BEMTSolution", "solve", "solve_inflow", "integrate_loads", "windturbine_coefficients"]

@@ -1,0 +1,103 @@
+"""Build and cache the package's optional native CPU libraries (XLA FFI targets).
+
+A source ``X.cc`` is compiled on first use with the system C++ compiler (``CXX`` or g++ / c++
+/ clang++, C++17, ``-O3 -march=native``, IEEE arithmetic: no fast-math) against the XLA FFI
+headers shipped with jaxlib, into a per-user cache (``$PROPROTOR_JAX_CACHE`` or
+``$XDG_CACHE_HOME/proprotor_jax`` or ``~/.cache/proprotor_jax``), keyed by a hash of the
+source, the flags, the jaxlib version, the compiler and the CPU's feature flags (a cache
+shared by different machines never loads a library built for another instruction set).
+
+``PROPROTOR_JAX_NATIVE=0`` disables every native library; the pure-JAX code paths are then
+used (same results to round-off, slower).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import jax
+
+FLAGS = ["-O3", "-march=native", "-std=c++17", "-fPIC", "-shared", "-fopenmp-simd", "-fno-math-errno"]
+
+
+def native_disabled() -> bool:
+    """True when the user switched the native code off (``PROPROTOR_JAX_NATIVE=0``)."""
+    return os.environ.get("PROPROTOR_JAX_NATIVE", "1").strip().lower() in ("0", "false", "no", "off")
+
+
+def cpu_key() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith(("flags", "Features")):
+                    return line
+    except OSError:
+        pass
+    import platform
+
+    return platform.machine() + platform.processor()
+
+
+def cache_dir() -> Path:
+    env = os.environ.get("PROPROTOR_JAX_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "proprotor_jax"
+
+
+def compiler() -> str | None:
+    for cand in (os.environ.get("CXX"), "g++", "c++", "clang++"):
+        if cand and shutil.which(cand):
+            return shutil.which(cand)
+    return None
+
+
+def num_threads() -> int:
+    """Threads for native code: ``PROPROTOR_JAX_THREADS`` or the CPUs this process may use."""
+    env = os.environ.get("PROPROTOR_JAX_THREADS")
+    if env:
+        return max(1, int(env))
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def build_library(source: Path, stem: str) -> Path:
+    """Path of the shared library built from ``source`` (built now unless cached).
+
+    Raises RuntimeError (with the compiler's message) when no compiler exists or the build
+    fails; callers then fall back to their pure-JAX path.
+    """
+    cxx = compiler()
+    if cxx is None:
+        raise RuntimeError("no C++ compiler found (set CXX)")
+    include = jax.ffi.include_dir()
+    src = Path(source).read_bytes()
+    import jaxlib
+
+    key = hashlib.sha256(src + " ".join(FLAGS).encode() + jaxlib.__version__.encode()
+                         + cpu_key().encode() + cxx.encode()).hexdigest()[:16]
+    out = cache_dir() / f"{stem}_{key}.so"
+    if out.exists():
+        return out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # build into a temporary file and rename: concurrent processes never see a partial library
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
+    os.close(fd)
+    cmd = [cxx, *FLAGS, f"-I{include}", str(source), "-o", tmp]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        os.unlink(tmp)
+        raise RuntimeError(f"building {Path(source).name} failed: {' '.join(cmd)}\n{res.stderr[-2000:]}")
+    os.replace(tmp, out)
+    return out
+
+
+__all__ = ["build_library", "native_disabled", "num_threads", "cache_dir", "compiler", "cpu_key", "FLAGS"]
