@@ -13,11 +13,14 @@ used (same results to round-off, slower).
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import jax
@@ -100,4 +103,46 @@ def build_library(source: Path, stem: str) -> Path:
     return out
 
 
-__all__ = ["build_library", "native_disabled", "num_threads", "cache_dir", "compiler", "cpu_key", "FLAGS"]
+class NativeLibrary:
+    """One native source and its FFI targets, built, loaded and registered on first use.
+
+    ``targets`` maps each FFI target name to the handler symbol exported by the library.
+    :meth:`available` is False (reason in :meth:`unavailable_reason`) when the code is
+    disabled, the host is big-endian, or building or loading fails; callers then use JAX.
+    """
+
+    def __init__(self, source: Path, stem: str, targets: dict):
+        self.source, self.stem, self.targets = Path(source), stem, dict(targets)
+        self._lock = threading.Lock()
+        self._ok = None
+        self._reason = None
+        self.lib = None
+
+    def _load(self):
+        if native_disabled():
+            raise RuntimeError("disabled by PROPROTOR_JAX_NATIVE=0")
+        if sys.byteorder != "little":
+            raise RuntimeError("big-endian host")
+        lib = ctypes.cdll.LoadLibrary(str(build_library(self.source, self.stem)))
+        for target, symbol in self.targets.items():
+            jax.ffi.register_ffi_target(target, jax.ffi.pycapsule(getattr(lib, symbol)), platform="cpu")
+        return lib
+
+    def available(self) -> bool:
+        """True when the library is built and its targets registered (builds it on first call)."""
+        with self._lock:
+            if self._ok is None:
+                try:
+                    self.lib = self._load()
+                    self._ok = True
+                except Exception as exc:  # noqa: BLE001 - any failure means: use the JAX path
+                    self._ok = False
+                    self._reason = f"{type(exc).__name__}: {exc}"
+            return self._ok
+
+    def unavailable_reason(self) -> str | None:
+        self.available()
+        return self._reason
+
+
+__all__ = ["NativeLibrary", "build_library", "native_disabled", "num_threads", "cache_dir", "compiler", "cpu_key", "FLAGS"]

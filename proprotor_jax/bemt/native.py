@@ -17,9 +17,6 @@ its JAX path (same roots to round-off: tests/test_bemt_native.py).
 
 from __future__ import annotations
 
-import ctypes
-import sys
-import threading
 from pathlib import Path
 
 import jax
@@ -27,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..airfoil import Polar
-from ..native_build import build_library, native_disabled, num_threads
+from ..native_build import NativeLibrary, num_threads
 from . import corrections
 
 _SOURCE = Path(__file__).with_name("_bemt_root.cc")
@@ -35,32 +32,16 @@ TARGET = "proprotor_bemt_solve"
 COLUMNS = 11
 _TIP_MODES = {corrections.NO_LOSS: 0, corrections.TIP_ONLY: 1, corrections.TIP_HUB: 2}
 
-_lock = threading.Lock()
-_state: dict = {}
+_LIBRARY = NativeLibrary(_SOURCE, "bemt_root", {TARGET: "ProprotorBemtSolve"})
 
 
 def available() -> bool:
     """True when the native root finder is built and registered (builds it on first call)."""
-    with _lock:
-        if "ok" not in _state:
-            try:
-                if native_disabled():
-                    raise RuntimeError("disabled by PROPROTOR_JAX_NATIVE=0")
-                if sys.byteorder != "little":
-                    raise RuntimeError("big-endian host")
-                lib = ctypes.cdll.LoadLibrary(str(build_library(_SOURCE, "bemt_root")))
-                jax.ffi.register_ffi_target(TARGET, jax.ffi.pycapsule(lib.ProprotorBemtSolve), platform="cpu")
-                _state["lib"] = lib
-                _state["ok"] = True
-            except Exception as exc:  # noqa: BLE001 - any failure means: use the JAX path
-                _state["ok"] = False
-                _state["reason"] = f"{type(exc).__name__}: {exc}"
-        return _state["ok"]
+    return _LIBRARY.available()
 
 
 def unavailable_reason() -> str | None:
-    available()
-    return _state.get("reason")
+    return _LIBRARY.unavailable_reason()
 
 
 def supports(inp) -> bool:

@@ -16,51 +16,25 @@ its thread count (default: the CPUs this process may run on).
 
 from __future__ import annotations
 
-import ctypes
-import os
-import sys
-import threading
 from pathlib import Path
 
-import jax
-
-from ..native_build import build_library, native_disabled, num_threads
+from ..native_build import NativeLibrary, num_threads
 
 _SOURCE = Path(__file__).with_name("_biot_savart.cc")
 FORWARD_TARGET = "proprotor_uvlm_biot_savart_fwd"
 BACKWARD_TARGET = "proprotor_uvlm_biot_savart_bwd"
 
-_lock = threading.Lock()
-_state: dict = {}
-
-
-def _load():
-    if native_disabled():
-        raise RuntimeError("disabled by PROPROTOR_JAX_NATIVE=0")
-    if sys.byteorder != "little":
-        raise RuntimeError("big-endian host")
-    lib = ctypes.cdll.LoadLibrary(str(build_library(_SOURCE, "biot_savart")))
-    jax.ffi.register_ffi_target(FORWARD_TARGET, jax.ffi.pycapsule(lib.ProprotorBiotSavartForward), platform="cpu")
-    jax.ffi.register_ffi_target(BACKWARD_TARGET, jax.ffi.pycapsule(lib.ProprotorBiotSavartBackward), platform="cpu")
-    return lib
+_LIBRARY = NativeLibrary(_SOURCE, "biot_savart", {FORWARD_TARGET: "ProprotorBiotSavartForward",
+                                                    BACKWARD_TARGET: "ProprotorBiotSavartBackward"})
 
 
 def available() -> bool:
     """True when the native kernel is built and registered (builds it on the first call)."""
-    with _lock:
-        if "ok" not in _state:
-            try:
-                _state["lib"] = _load()
-                _state["ok"] = True
-            except Exception as exc:  # noqa: BLE001 - any failure means: use the JAX kernel
-                _state["ok"] = False
-                _state["reason"] = f"{type(exc).__name__}: {exc}"
-        return _state["ok"]
+    return _LIBRARY.available()
 
 
 def unavailable_reason() -> str | None:
-    available()
-    return _state.get("reason")
+    return _LIBRARY.unavailable_reason()
 
 
 __all__ = ["available", "unavailable_reason", "num_threads", "FORWARD_TARGET", "BACKWARD_TARGET"]
