@@ -8,6 +8,7 @@
 //      the sampled angle of least |R| is the fallback of a station without one;
 //   2. subdivide the bracket into `subdivisions` equal parts, keep the first sign change;
 //   3. refine with Brent's method (inverse quadratic / secant / bisection) to round-off,
+//      the stations of a block in lockstep (see Brent below),
 //      at most `iterations` steps. root.py uses safeguarded Newton here: both converge to the
 //      same root of the bracket, to round-off.
 // The residual (see residual.py for the formulas and their sources): the polar lookup (Akima
@@ -228,10 +229,21 @@ int case_index(bool first_pos, bool second_pos, bool first_neg, bool second_neg)
   return 3;
 }
 
-double brent(const Model& model, const Station& st, double a, double fa, double b, double fb,
-             int64_t iterations) {
-  double c = b, fc = fb, d = b - a, e = d;
-  for (int64_t it = 0; it < iterations; ++it) {
+// Brent's method (inverse quadratic / secant / bisection) as a resumable state, so that a
+// block of stations can advance in lockstep: one residual per station per round, evaluated in
+// a separate loop. The residual is a long dependent chain (sin, cos, acos, exp); one station
+// alone waits on it at every step (~350 ns), while the independent residuals of a block
+// overlap in the CPU's pipeline (~50 ns each). The arithmetic per station is unchanged.
+struct Brent {
+  double a, fa, b, fb, c, fc, d, e;
+  bool done;
+
+  Brent(double a0, double fa0, double b0, double fb0)
+      : a(a0), fa(fa0), b(b0), fb(fb0), c(b0), fc(fb0), d(b0 - a0), e(b0 - a0), done(false) {}
+
+  // One step up to the next trial point b (whose residual the caller sets into fb); false
+  // when b has converged (then b is the root and no residual is needed).
+  bool advance() {
     if ((fb > 0 && fc > 0) || (fb < 0 && fc < 0)) {
       c = a;
       fc = fa;
@@ -244,7 +256,7 @@ double brent(const Model& model, const Station& st, double a, double fa, double 
     }
     const double tol = 2.0 * DBL_EPSILON * std::fabs(b);
     const double xm = 0.5 * (c - b);
-    if (std::fabs(xm) <= tol || fb == 0.0) return b;
+    if (std::fabs(xm) <= tol || fb == 0.0) return false;
     if (std::fabs(e) >= tol && std::fabs(fa) > std::fabs(fb)) {
       const double s = fb / fa;
       double p, q;
@@ -273,13 +285,15 @@ double brent(const Model& model, const Station& st, double a, double fa, double 
     a = b;
     fa = fb;
     b += std::fabs(d) > tol ? d : std::copysign(tol, xm);
-    fb = model.residual(st, b);
+    return true;
   }
-  return b;
-}
+};
 
-void solve_station(const Model& model, const Station& st, int64_t points, int64_t subdivisions,
-                   int64_t iterations, double* phi_out, double* found_out) {
+// Brackets (and their subdivision) of one station: true with [xa, xb], fa fb < 0, or false
+// with the fallback angle in *x_best.
+bool bracket_station(const Model& model, const Station& st, int64_t points, int64_t subdivisions,
+                     double* xa_out, double* fa_out, double* xb_out, double* fb_out,
+                     double* x_best_out) {
   const double quadrants[4][2] = {{kEps, kPi / 2}, {-kPi / 2, -kEps}, {kPi / 2, kPi - kEps},
                                   {-kPi + kEps, -kPi / 2}};
   const bool hover = std::fabs(st.vx) <= kZeroSpeed;
@@ -324,9 +338,8 @@ void solve_station(const Model& model, const Station& st, int64_t points, int64_
     }
   }
   if (!found) {
-    *phi_out = x_best;
-    *found_out = 0.0;
-    return;
+    *x_best_out = x_best;
+    return false;
   }
   if (subdivisions >= 2) {
     double xl = xa, fl = fa;
@@ -347,8 +360,44 @@ void solve_station(const Model& model, const Station& st, int64_t points, int64_
       fl = fr;
     }
   }
-  *phi_out = brent(model, st, xa, fa, xb, fb, iterations);
-  *found_out = 1.0;
+  *xa_out = xa; *fa_out = fa; *xb_out = xb; *fb_out = fb;
+  return true;
+}
+
+// Stations begin..end: brackets one by one, then Brent on all bracketed stations in lockstep
+// (at most `iterations` residuals each, as a sequential Brent would take).
+void solve_block(const Model& model, const double* s, int64_t begin, int64_t end,
+                 int64_t points, int64_t subdivisions, int64_t iterations, double* out) {
+  std::vector<Station> stations;
+  std::vector<Brent> brent;
+  std::vector<int64_t> index;  // station of each Brent state
+  stations.reserve(end - begin);
+  for (int64_t i = begin; i < end; ++i) {
+    const double* row = s + i * kColumns;
+    Station st{row[0], row[1], row[2], row[3], row[4], row[5],
+               row[6], row[7], row[8], row[9], row[10] != 0.0, {}, 0.0, 0};
+    st.re_window = model.polar.window(st.re);
+    st.sigma = static_cast<double>(model.num_blades) * st.chord / (2.0 * kPi * st.r);
+    stations.push_back(st);
+    double xa, fa, xb, fb, x_best;
+    if (bracket_station(model, stations.back(), points, subdivisions, &xa, &fa, &xb, &fb, &x_best)) {
+      brent.emplace_back(xa, fa, xb, fb);
+      index.push_back(i - begin);
+      out[2 * i + 1] = 1.0;
+    } else {
+      out[2 * i] = x_best;
+      out[2 * i + 1] = 0.0;
+    }
+  }
+  int64_t active = static_cast<int64_t>(brent.size());
+  for (int64_t it = 0; it < iterations && active > 0; ++it) {
+    active = 0;
+    for (auto& b : brent)
+      if (!b.done && !(b.done = !b.advance())) ++active;
+    for (size_t k = 0; k < brent.size(); ++k)
+      if (!brent[k].done) brent[k].fb = model.residual(stations[index[k]], brent[k].b);
+  }
+  for (size_t k = 0; k < brent.size(); ++k) out[2 * (begin + index[k])] = brent[k].b;
 }
 
 ffi::Error SolveImpl(ffi::Buffer<ffi::F64> stations, ffi::Buffer<ffi::F64> alpha,
@@ -370,14 +419,12 @@ ffi::Error SolveImpl(ffi::Buffer<ffi::F64> stations, ffi::Buffer<ffi::F64> alpha
   const double* s = stations.typed_data();
   double* out = result->typed_data();
   auto run = [&](int64_t begin, int64_t end) {
-    for (int64_t i = begin; i < end; ++i) {
-      const double* row = s + i * kColumns;
-      Station st{row[0], row[1], row[2], row[3], row[4], row[5],
-                 row[6], row[7], row[8], row[9], row[10] != 0.0, {}, 0.0, 0};
-      st.re_window = model.polar.window(st.re);
-      st.sigma = static_cast<double>(num_blades) * st.chord / (2.0 * kPi * st.r);
-      solve_station(model, st, bracket_points, subdivisions, iterations, &out[2 * i], &out[2 * i + 1]);
-    }
+    // blocks of stations: enough independent residuals per Brent round to fill the pipeline,
+    // few enough to stay in cache
+    constexpr int64_t kBlock = 64;
+    for (int64_t b = begin; b < end; b += kBlock)
+      solve_block(model, s, b, std::min(end, b + kBlock), bracket_points, subdivisions,
+                  iterations, out);
   };
   // stations are independent: batches (vmap over designs) split across threads; one rotor's
   // 20 stations (~60 us) stay on the calling thread, where a thread start would cost more
