@@ -427,7 +427,7 @@ ffi::Error SolveImpl(ffi::Buffer<ffi::F64> stations, ffi::Buffer<ffi::F64> alpha
                   iterations, out);
   };
   // stations are independent: batches (vmap over designs) split across threads; one rotor's
-  // 20 stations (~60 us) stay on the calling thread, where a thread start would cost more
+  // 20 stations (~40 us) stay on the calling thread, where a thread start would cost more
   const int64_t workers = std::min<int64_t>(std::max<int64_t>(threads, 1), n / 256 + 1);
   if (workers <= 1) {
     run(0, n);
