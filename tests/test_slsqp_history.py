@@ -73,7 +73,7 @@ def test_history_is_the_accepted_iterates():
     assert rejected, "the reference run must backtrack somewhere for this test to mean anything"
 
     writer = HistoryWriter(None)
-    res = run_slsqp(RosenbrockOnACircle(), X0, ftol=1e-14, stationarity_tol=1e-6, feasibility_tol=1e-8,
+    res = run_slsqp(RosenbrockOnACircle(), X0, restarts=0, ftol=1e-14, stationarity_tol=1e-6, feasibility_tol=1e-8,
                     progress=False, history=writer)
     xs = [np.asarray(r["x"]) for r in writer.records]
     print(f"{len(callbacks)} callbacks ({len(rejected)} rejected trial points), {len(accepted)} accepted "

@@ -15,8 +15,17 @@ from .ties import separate_ties, tie_check_record, tied_points_on_bounds
 
 def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
               history=None, progress=True, iteration_offset=0, t_offset=0.0, incumbent=None,
-              evaluations_offset=0):
+              evaluations_offset=0, restarts=3, stall_evaluations=6):
     """Minimize with scipy's SLSQP.
+
+    ``restarts``: how many times SLSQP may be started afresh (identity quasi-Newton Hessian)
+    from its last accepted iterate, after a stall (an accepted step that cost
+    ``stall_evaluations`` or more model evaluations: the line search rejected most of what
+    the quadratic model proposed) or after an exit that does not meet the KKT tolerances.
+    Why: near PCHIP plateaus (neighbouring control points almost equal) the objective and
+    the curvature rows bend sharply on the scale of the control-point differences; the BFGS
+    update then stores curvature that is wrong a step further on, and SLSQP can stall with
+    stationarity 1e-2 while a fresh start from the same point converges (test_slsqp_history).
 
     ``history`` is a HistoryWriter (or None); each SLSQP iteration appends a record.
     ``iteration_offset``/``t_offset``/``evaluations_offset`` continue the counts of a resumed
@@ -56,7 +65,8 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
 
     constraints = ([cons(eq, 0)] if eq else []) + ([cons(ineq, 1)] if ineq else [])
     show = Progress(progress, "slsqp")
-    count = {"it": iteration_offset, "last_x": None}
+    count = {"it": iteration_offset, "last_x": None, "restarts_left": int(restarts),
+             "last_evaluations": None}
     if history is not None and history.records:
         count["last_x"] = np.asarray(history.records[-1]["x"], float)
 
@@ -98,6 +108,11 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
             stop = kkt_stop(accepted["x"], accepted["stationarity"], accepted["feasibility"])
             if stop is not None:
                 raise stop
+            spent = (None if count["last_evaluations"] is None
+                     else accepted["function_evaluations"] - count["last_evaluations"])
+            count["last_evaluations"] = accepted["function_evaluations"]
+            if spent is not None and spent >= stall_evaluations and count["restarts_left"] > 0:
+                raise _Stalled(np.asarray(accepted["x"], float), spent)
         # the trial point was just evaluated (cached): its KKT measures cost no model run.
         # Recorded only when the run stops there; otherwise its record is made if and when
         # the line search accepts it.
@@ -133,23 +148,50 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
             return _result(prob, x_inc, True, f"kept the KKT point of iteration {incumbent['iteration']} "
                            "from the history: its ties pass the one-sided check", iteration_offset,
                            offset, t0, history, stationarity_tol, feasibility_tol, check, k_inc)
-    def solve(start):
-        """scipy's SLSQP from ``start``; (result, early stop or None)."""
-        first = count["it"]
-        try:
-            res = minimize(fun, np.asarray(start, float), jac=jac, method="SLSQP", bounds=bounds,
-                           constraints=constraints, callback=callback,
-                           options={"maxiter": maxiter, "ftol": ftol})
-        except _KKTPointReached as stop:
-            done = SimpleNamespace(x=stop.x, success=True, nit=stop.iteration - first,
-                                   message=f"KKT tolerances met at iteration {stop.iteration}")
-            return done, stop
-        # SLSQP's final point: converged (no gradient is requested there), out of iterations
-        # or stopped by its line search; recorded unless it is the last record already
+    def restart_from(x, why):
+        count["restarts_left"] -= 1
+        count["last_evaluations"] = None
         pending["record"] = None
-        write(make_record(prob, -1, np.clip(res.x, lower, upper), t0, evaluation_offset=offset))
-        return res, None
+        restarted.append({"iteration": count["it"], "reason": why})
+        if progress:
+            print(f"[slsqp] restart from iteration {count['it']} (fresh Hessian): {why}", flush=True)
+        return np.clip(np.asarray(x, float), lower, upper)
 
+    def converged(x):
+        _, _, k = kkt_at(prob, x)
+        return k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
+
+    def solve(start):
+        """scipy's SLSQP from ``start``, restarted after stalls and unconverged exits while
+        ``restarts`` last; (result, early stop or None)."""
+        first = count["it"]
+        while True:
+            try:
+                res = minimize(fun, np.asarray(start, float), jac=jac, method="SLSQP", bounds=bounds,
+                               constraints=constraints, callback=callback,
+                               options={"maxiter": maxiter, "ftol": ftol})
+            except _KKTPointReached as stop:
+                done = SimpleNamespace(x=stop.x, success=True, nit=stop.iteration - first,
+                                       message=f"KKT tolerances met at iteration {stop.iteration}")
+                return done, stop
+            except _Stalled as stall:
+                start = restart_from(stall.x, f"the step to it cost {stall.evaluations} evaluations")
+                continue
+            # SLSQP's final point: converged (no gradient is requested there), out of
+            # iterations or stopped by its line search; recorded unless it is the last record
+            pending["record"] = None
+            x_end = np.clip(res.x, lower, upper)
+            write(make_record(prob, -1, x_end, t0, evaluation_offset=offset))
+            if (count["restarts_left"] > 0 and int(res.status) != 9  # 9: out of iterations
+                    and not tied_points_on_bounds(prob, x_end)[0] and not converged(x_end)):
+                # an exit short of the KKT tolerances without ties (ties have their own
+                # restart below): SLSQP's own test (ftol) passes on a stalled, flat stretch
+                start = restart_from(x_end, f"SLSQP stopped short of the KKT tolerances ({res.message})")
+                continue
+            res.nit = count["it"] - first
+            return res, None
+
+    restarted = []  # {"iteration", "reason"} of each fresh start
     res, stop = solve(x0)
     nit = int(res.nit)
     # PCHIP's limiter is not differentiable where neighbouring control points tie (e.g. two
@@ -176,6 +218,9 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     f, _, k = kkt_at(prob, x)
     ok = bool(res.success) and k["stationarity"] <= stationarity_tol and k["feasibility"] <= feasibility_tol
     optimizer_ok, message = bool(res.success), str(res.message)
+    if restarted:
+        message += (f" (after {len(restarted)} fresh restart{'s' if len(restarted) > 1 else ''}, at iteration"
+                    f"{'s' if len(restarted) > 1 else ''} {', '.join(str(r['iteration']) for r in restarted)})")
     if incumbent is not None and not (ok and f < float(incumbent["objective"]) - 1e-12):
         x = prob._check_x(incumbent["x"])
         k = None
@@ -188,6 +233,15 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
         k = k_checked
     return _result(prob, x, optimizer_ok, message, nit + iteration_offset, offset, t0, history,
                    stationarity_tol, feasibility_tol, tie_check, k)
+
+
+class _Stalled(Exception):
+    """Raised from the SLSQP callback at an accepted iterate whose step cost too many model
+    evaluations: SLSQP is restarted there with a fresh Hessian."""
+
+    def __init__(self, x, evaluations):
+        super().__init__(f"stalled: a step cost {evaluations} evaluations")
+        self.x, self.evaluations = x, evaluations
 
 
 class _KKTPointReached(Exception):
