@@ -316,6 +316,12 @@ class DesignProblem:
         """Index groups of the design vector that are PCHIP control points of one curve."""
         return [list(range(1, 1 + NUM_CP)), list(range(1 + NUM_CP, 1 + 2 * NUM_CP))]
 
+    def control_point_bends(self):
+        """Per control_point_groups curve, the way a plateau of tied control points is bent
+        apart by the optimizer's restart (+1 up, -1 down): the way its concavity constraint
+        allows, chord concave down (c'' <= 0), twist concave up (theta'' >= 0)."""
+        return [1.0, -1.0]
+
     def initial_point(self) -> np.ndarray:
         return self._x0.copy()
 

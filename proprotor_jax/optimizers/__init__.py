@@ -31,7 +31,8 @@ def optimize(prob, method: str = "slsqp", x0=None, history_path=None, resume: bo
             already met the KKT tolerances (the run was stopped in its tie restart), the
             best such record is the incumbent and is kept unless the resumed pass beats it.
         progress: print one line per iteration on stderr.
-        options: passed to the optimizer (maxiter, stationarity_tol, feasibility_tol, ...).
+        options: passed to the optimizer (maxiter, stationarity_tol, feasibility_tol, ...; SLSQP
+            also restarts and stall_evaluations, see run_slsqp).
     Returns:
         OptimizationResult (x, success, kkt, iterations, evaluation counts, wall time, history).
     """

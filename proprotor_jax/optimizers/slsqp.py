@@ -10,12 +10,12 @@ from scipy.optimize import minimize
 
 from .common import Progress, kkt_at, make_record
 from .result import OptimizationResult
-from .ties import separate_ties, tie_check_record, tied_points_on_bounds
+from .ties import bend_tied_runs, separate_ties, tie_check_record, tied_points_on_bounds
 
 
 def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
               history=None, progress=True, iteration_offset=0, t_offset=0.0, incumbent=None,
-              evaluations_offset=0, restarts=3, stall_evaluations=6):
+              evaluations_offset=0, restarts=3, stall_evaluations=6, tie_stall_iterations=3):
     """Minimize with scipy's SLSQP.
 
     ``restarts``: how many times SLSQP may be started afresh (identity quasi-Newton Hessian)
@@ -25,7 +25,11 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     Why: near PCHIP plateaus (neighbouring control points almost equal) the objective and
     the curvature rows bend sharply on the scale of the control-point differences; the BFGS
     update then stores curvature that is wrong a step further on, and SLSQP can stall with
-    stationarity 1e-2 while a fresh start from the same point converges (test_slsqp_history).
+    stationarity 1e-2 while a fresh start from the same point converges (test_slsqp_restart).
+    ``tie_stall_iterations``: accepted iterates in a row with a run of tied control points off
+    the bounds (a plateau: PCHIP's kink) after which SLSQP restarts from the run bent apart
+    (:func:`~proprotor_jax.optimizers.ties.bend_tied_runs`); linearized at a plateau, the
+    curvature rows let the plateau move only as a whole. Counts against ``restarts``.
 
     ``history`` is a HistoryWriter (or None); each SLSQP iteration appends a record.
     ``iteration_offset``/``t_offset``/``evaluations_offset`` continue the counts of a resumed
@@ -66,7 +70,20 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     constraints = ([cons(eq, 0)] if eq else []) + ([cons(ineq, 1)] if ineq else [])
     show = Progress(progress, "slsqp")
     count = {"it": iteration_offset, "last_x": None, "restarts_left": int(restarts),
-             "last_evaluations": None}
+             "last_evaluations": None, "tied_iterates": 0}
+    groups = prob.control_point_groups() if hasattr(prob, "control_point_groups") else []
+    bends = prob.control_point_bends() if hasattr(prob, "control_point_bends") else [1.0] * len(groups)
+
+    def bent_apart(x):
+        """x with its tied runs off the bounds bent apart, or None when it has none."""
+        x = np.array(x, dtype=float)
+        changed = False
+        for idx, bend in zip(groups, bends):
+            moved = bend_tied_runs(x[idx], bend)
+            if moved is not None:
+                x[idx] = moved
+                changed = True
+        return x if changed else None
     if history is not None and history.records:
         count["last_x"] = np.asarray(history.records[-1]["x"], float)
 
@@ -112,7 +129,12 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
                      else accepted["function_evaluations"] - count["last_evaluations"])
             count["last_evaluations"] = accepted["function_evaluations"]
             if spent is not None and spent >= stall_evaluations and count["restarts_left"] > 0:
-                raise _Stalled(np.asarray(accepted["x"], float), spent)
+                raise _Stalled(np.asarray(accepted["x"], float), f"the step to it cost {spent} evaluations")
+            bent = bent_apart(accepted["x"])
+            count["tied_iterates"] = count["tied_iterates"] + 1 if bent is not None else 0
+            if count["tied_iterates"] >= tie_stall_iterations and count["restarts_left"] > 0:
+                raise _Stalled(bent, f"{count['tied_iterates']} iterates in a row with tied control "
+                                     "points off the bounds: restart with the tie bent apart")
         # the trial point was just evaluated (cached): its KKT measures cost no model run.
         # Recorded only when the run stops there; otherwise its record is made if and when
         # the line search accepts it.
@@ -151,6 +173,7 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     def restart_from(x, why):
         count["restarts_left"] -= 1
         count["last_evaluations"] = None
+        count["tied_iterates"] = 0
         pending["record"] = None
         restarted.append({"iteration": count["it"], "reason": why})
         if progress:
@@ -175,7 +198,7 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
                                        message=f"KKT tolerances met at iteration {stop.iteration}")
                 return done, stop
             except _Stalled as stall:
-                start = restart_from(stall.x, f"the step to it cost {stall.evaluations} evaluations")
+                start = restart_from(stall.x, stall.reason)
                 continue
             # SLSQP's final point: converged (no gradient is requested there), out of
             # iterations or stopped by its line search; recorded unless it is the last record
@@ -236,12 +259,13 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
 
 
 class _Stalled(Exception):
-    """Raised from the SLSQP callback at an accepted iterate whose step cost too many model
-    evaluations: SLSQP is restarted there with a fresh Hessian."""
+    """Raised from the SLSQP callback when SLSQP stalls (a step that cost too many model
+    evaluations, or a plateau of tied control points that persists): SLSQP is restarted from
+    ``x`` with a fresh Hessian."""
 
-    def __init__(self, x, evaluations):
-        super().__init__(f"stalled: a step cost {evaluations} evaluations")
-        self.x, self.evaluations = x, evaluations
+    def __init__(self, x, reason):
+        super().__init__(f"stalled: {reason}")
+        self.x, self.reason = x, reason
 
 
 class _KKTPointReached(Exception):

@@ -110,3 +110,39 @@ def tie_check_record(prob, x, kkt, stationarity_tol):
     d = one_sided_tie_check(prob, x, kkt["multipliers"])
     passed = min(d.values()) >= -stationarity_tol
     return {"indices": list(d), "one_sided_lagrangian_derivatives": list(d.values()), "passed": bool(passed)}
+
+
+def tied_runs_off_bounds(values, tol=1e-9):
+    """Runs (lists of indices, length >= 2) of neighbouring control points that are equal to
+    within ``tol`` and lie off the bounds of the scaled box [0, 1]."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    runs, run = [], [0]
+    for k in range(1, len(v) + 1):
+        if k < len(v) and abs(v[k] - v[k - 1]) <= tol:
+            run.append(k)
+            continue
+        if len(run) >= 2 and all(tol < v[i] < 1.0 - tol for i in run):
+            runs.append(run)
+        run = [k]
+    return runs
+
+
+def bend_tied_runs(values, bend, gap=2e-3, tol=1e-9):
+    """Control points with every tied run off the bounds bent apart, or None when there is none.
+
+    A run of equal control points (a plateau) is a kink of PCHIP: its slopes are zero there and
+    the exact derivative is that of the zero-slope branch. Linearized on that branch, the
+    curvature rows forbid any unequal move of the run (a Hermite piece with zero end slopes is
+    S-shaped), so SLSQP can only move the plateau as a whole (case 5 and its BEMT analogue crawl
+    that way). The run is bent by ``gap`` (scaled units) into a small arch, ``bend`` = +1 up
+    (concave down, allowed by the chord rows c'' <= 0) or -1 down (the twist rows theta'' >= 0),
+    plus a tilt of gap/4 across the run so that no two neighbours stay equal; clipped to [0, 1].
+    """
+    v = np.array(values, dtype=np.float64).reshape(-1)
+    runs = tied_runs_off_bounds(v, tol)
+    if not runs:
+        return None
+    for run in runs:
+        t = (np.arange(len(run)) + 1.0) / (len(run) + 1.0)
+        v[run] = np.clip(v[run] + gap * (bend * np.sin(np.pi * t) + 0.25 * t), 0.0, 1.0)
+    return v

@@ -1,0 +1,129 @@
+"""SLSQP's fresh restarts: after a stalled step or an exit short of the KKT tolerances,
+run_slsqp starts scipy's SLSQP again (identity Hessian) from the last accepted iterate.
+
+1. Mechanics on an analytic problem (Rosenbrock on a circle, as test_slsqp_history), with a
+   stall threshold low enough that a step with one rejected trial point triggers a restart:
+   the history stays one sequence of accepted iterates, and after the last restart it is the
+   gradient points of an independent scipy run started at the restart point.
+2. The BEMT analogue of case 5 (case 5's constraints with the BEMT model), on which SLSQP
+   alone stops at stationarity ~2e-2 near a PCHIP plateau: with restarts it converges, and to
+   the optimum of the BEMT analogue of case 4 (the same problem without the OASPL row, which
+   is inactive there: OASPL is ~70 dB against a limit of 77.8 dB).
+"""
+
+import re
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from proprotor_jax.optimizers.history import HistoryWriter
+from proprotor_jax.optimizers.slsqp import run_slsqp
+from proprotor_jax.problem import DesignProblem
+
+X0 = np.array([-1.2, 1.0, -0.5, 0.8])
+OPTIONS = {"maxiter": 300, "ftol": 1e-14}
+
+
+def rosenbrock_on_a_circle(x):
+    x = np.asarray(x, float)
+    f = np.sum(100 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2)
+    df = np.zeros_like(x)
+    df[:-1] = -400 * x[:-1] * (x[1:] - x[:-1] ** 2) - 2 * (1 - x[:-1])
+    df[1:] += 200 * (x[1:] - x[:-1] ** 2)
+    return f, np.array([x @ x - 2.5]), df, 2 * x[None, :]
+
+
+class CountedRosenbrock:
+    """The analytic problem with a one-entry cache: ``num_evaluations`` counts distinct points,
+    as DesignProblem counts model evaluations."""
+
+    constraint_names = ("circle",)
+    constraint_kinds = ("eq",)
+    bounds = (np.full(4, -2.0), np.full(4, 2.0))
+
+    def __init__(self):
+        self.num_evaluations = 0
+        self.num_gradient_evaluations = 0
+        self._last = None
+
+    def objective_and_constraints(self, x, gradients=True):
+        x = np.asarray(x, float)
+        if self._last is None or not np.array_equal(x, self._last[0]):
+            self.num_evaluations += 1
+            self._last = (x.copy(), rosenbrock_on_a_circle(x))
+        f, g, df, dg = self._last[1]
+        return (f, g, df, dg) if gradients else (f, g, None, None)
+
+    def evaluate(self, x):
+        return {"rpm": 0.0, "efficiency": 0.0, "thrust": 0.0, "oaspl": None}
+
+    def control_point_groups(self):
+        return []
+
+
+def gradient_points_of_scipy_from(x_start):
+    """Independent scipy run from x_start: the distinct points where it asked for gradients."""
+    points = []
+
+    def df(x):
+        if not points or not np.array_equal(points[-1], x):
+            points.append(np.array(x))
+        return rosenbrock_on_a_circle(x)[2]
+
+    cons = {"type": "eq", "fun": lambda x: rosenbrock_on_a_circle(x)[1],
+            "jac": lambda x: rosenbrock_on_a_circle(x)[3]}
+    minimize(lambda x: rosenbrock_on_a_circle(x)[0], x_start, jac=df, method="SLSQP",
+             bounds=list(zip(*CountedRosenbrock.bounds)), constraints=[cons], options=OPTIONS)
+    return points
+
+
+def test_restart_continues_the_history_from_the_accepted_iterate():
+    writer = HistoryWriter(None)
+    res = run_slsqp(CountedRosenbrock(), X0, restarts=2, stall_evaluations=2, ftol=OPTIONS["ftol"],
+                    stationarity_tol=1e-6, feasibility_tol=1e-8, progress=False, history=writer)
+    print(res.message)
+    found = re.search(r"after (\d+) fresh restarts?, at iterations? ([\d, ]+)\)", res.message)
+    assert found, "the reference problem backtracks: at least one restart must have happened"
+    restart_iterations = [int(i) for i in found.group(2).split(",")]
+    assert int(found.group(1)) == len(restart_iterations) <= 2
+    assert res.success and res.kkt["stationarity"] <= 1e-6
+    records = writer.records
+    assert [r["iteration"] for r in records] == list(range(len(records)))
+    xs = [np.asarray(r["x"]) for r in records]
+    assert not any(np.array_equal(a, b) for a, b in zip(xs[:-1], xs[1:]))
+    # after the last restart the history is a fresh SLSQP run from the restart point
+    last = restart_iterations[-1]
+    reference = gradient_points_of_scipy_from(xs[last])
+    body = xs[last:-1] if records[-1].get("line_search_trial") else xs[last:]
+    assert 1 < len(body) <= len(reference)
+    for x, r in zip(body, reference):
+        np.testing.assert_array_equal(x, r)
+
+
+def test_no_restart_without_a_stall():
+    """A threshold no step reaches and a converging run: the same history as restarts=0."""
+    a, b = HistoryWriter(None), HistoryWriter(None)
+    kw = dict(ftol=OPTIONS["ftol"], stationarity_tol=1e-6, feasibility_tol=1e-8, progress=False)
+    ra = run_slsqp(CountedRosenbrock(), X0, restarts=0, history=a, **kw)
+    rb = run_slsqp(CountedRosenbrock(), X0, restarts=3, stall_evaluations=1000, history=b, **kw)
+    assert "restart" not in rb.message
+    np.testing.assert_array_equal(np.array([r["x"] for r in a.records]), np.array([r["x"] for r in b.records]))
+    np.testing.assert_array_equal(ra.x, rb.x)
+
+
+def test_bemt_case5_analogue_converges_to_the_case4_analogue_optimum():
+    case4 = DesignProblem.from_case("case4", model="bemt")
+    case5 = DesignProblem.from_case("case5", model="bemt")
+    r4 = run_slsqp(case4, case4.initial_point(), progress=False)
+    r5 = run_slsqp(case5, case5.initial_point(), progress=False)
+    e4, e5 = case4.evaluate(r4.x), case5.evaluate(r5.x)
+    print(f"case4 analogue: {r4.message}, eta {e4['efficiency']:.10f}, rpm {e4['rpm']:.2f}\n"
+          f"case5 analogue: {r5.message}, eta {e5['efficiency']:.10f}, rpm {e5['rpm']:.2f}, "
+          f"OASPL {e5['oaspl']:.2f} dB (limit {case5.oaspl_limit:.2f})")
+    for r in (r4, r5):
+        assert r.success and r.kkt["stationarity"] <= 1e-6 and r.kkt["feasibility"] <= 1e-8
+    assert e5["oaspl"] < case5.oaspl_limit - 1.0  # inactive: the two problems share the optimum
+    assert case5.thrust_target == pytest.approx(case4.thrust_target, rel=1e-12)
+    assert e5["efficiency"] == pytest.approx(e4["efficiency"], abs=1e-8)
+    np.testing.assert_allclose(r5.x, r4.x, atol=2e-3)
