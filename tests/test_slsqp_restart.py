@@ -1,14 +1,17 @@
-"""SLSQP's fresh restarts: after a stalled step or an exit short of the KKT tolerances,
-run_slsqp starts scipy's SLSQP again (identity Hessian) from the last accepted iterate.
+"""SLSQP's fresh restarts: after a stalled step, a persisting plateau of tied control points
+off the bounds, or an exit short of the KKT tolerances, run_slsqp starts scipy's SLSQP again
+(identity Hessian) from the last accepted iterate (a plateau bent apart).
 
 1. Mechanics on an analytic problem (Rosenbrock on a circle, as test_slsqp_history), with a
    stall threshold low enough that a step with one rejected trial point triggers a restart:
    the history stays one sequence of accepted iterates, and after the last restart it is the
    gradient points of an independent scipy run started at the restart point.
-2. The BEMT analogue of case 5 (case 5's constraints with the BEMT model), on which SLSQP
-   alone stops at stationarity ~2e-2 near a PCHIP plateau: with restarts it converges, and to
-   the optimum of the BEMT analogue of case 4 (the same problem without the OASPL row, which
-   is inactive there: OASPL is ~70 dB against a limit of 77.8 dB).
+2. Plateaus: tied runs off the bounds are found and bent apart the way the concavity rows
+   allow, with no two neighbours left equal.
+3. The BEMT analogue of case 5 (case 5's constraints with the BEMT model), on which SLSQP
+   alone moved chord points 1-4 as one plateau and stopped at stationarity 2.3e-2: with
+   restarts it converges, and to the optimum of the BEMT analogue of case 4 (the same problem
+   without the OASPL row, which is inactive there: OASPL is ~70 dB against a limit of 77.8 dB).
 """
 
 import re
@@ -19,6 +22,7 @@ from scipy.optimize import minimize
 
 from proprotor_jax.optimizers.history import HistoryWriter
 from proprotor_jax.optimizers.slsqp import run_slsqp
+from proprotor_jax.optimizers.ties import bend_tied_runs, tied_runs_off_bounds
 from proprotor_jax.problem import DesignProblem
 
 X0 = np.array([-1.2, 1.0, -0.5, 0.8])
@@ -110,6 +114,27 @@ def test_no_restart_without_a_stall():
     assert "restart" not in rb.message
     np.testing.assert_array_equal(np.array([r["x"] for r in a.records]), np.array([r["x"] for r in b.records]))
     np.testing.assert_array_equal(ra.x, rb.x)
+
+
+def test_plateaus_off_the_bounds_are_bent_apart():
+    v = np.array([0.05, 0.11, 0.11, 0.11, 0.11, 0.0])
+    assert tied_runs_off_bounds(v) == [[1, 2, 3, 4]]
+    assert tied_runs_off_bounds(np.array([1.0, 1.0, 1.0, 0.5, 0.0, 0.0])) == []  # on bounds only
+    assert tied_runs_off_bounds(np.full(6, 0.125)) == [[0, 1, 2, 3, 4, 5]]
+    assert bend_tied_runs(np.array([0.1, 0.2, 0.3]), 1.0) is None
+    for bend in (1.0, -1.0):
+        for values in (v, np.full(6, 0.125), np.array([0.3, 0.5, 0.5, 0.2])):
+            out = bend_tied_runs(values, bend, gap=2e-3)
+            assert tied_runs_off_bounds(out) == [] and np.all(np.abs(np.diff(out)) > 1e-6)
+            moved = np.abs(out - values)
+            assert np.max(moved) <= 2e-3 * 1.25 + 1e-15
+            untouched = [i for i in range(len(values)) if not any(i in r for r in tied_runs_off_bounds(values))]
+            np.testing.assert_array_equal(out[untouched], values[untouched])
+            # the arch: the middle of a run moves the way of ``bend`` (second differences of
+            # the move have the opposite sign of bend inside the run)
+            run = tied_runs_off_bounds(values)[0]
+            if len(run) >= 3:
+                assert np.all(bend * np.diff(out[run] - values[run], 2) < 0)
 
 
 def test_bemt_case5_analogue_converges_to_the_case4_analogue_optimum():
