@@ -21,8 +21,8 @@ import pytest
 from scipy.optimize import minimize
 
 from proprotor_jax.optimizers.history import HistoryWriter
-from proprotor_jax.optimizers.slsqp import run_slsqp
-from proprotor_jax.optimizers.ties import bend_tied_runs, tied_runs_off_bounds
+from proprotor_jax.optimizers.slsqp import no_progress_over, run_slsqp
+from proprotor_jax.optimizers.ties import bend_tied_runs, snap_to_bound_plateaus, tied_runs_off_bounds
 from proprotor_jax.problem import DesignProblem
 
 X0 = np.array([-1.2, 1.0, -0.5, 0.8])
@@ -135,6 +135,24 @@ def test_plateaus_off_the_bounds_are_bent_apart():
             run = tied_runs_off_bounds(values)[0]
             if len(run) >= 3:
                 assert np.all(bend * np.diff(out[run] - values[run], 2) < 0)
+
+
+def test_no_progress_and_snapping_onto_bound_plateaus():
+    crawl = [(-0.8461604798 - 1e-11 * k, 4.6e-5 - 1e-7 * k) for k in range(8)]  # case 5, it. 56-63
+    assert no_progress_over(crawl, 8, 1e-6)
+    assert not no_progress_over(crawl[:7], 8, 1e-6)  # too short
+    polishing = crawl[:7] + [(crawl[7][0], 1e-5)]  # stationarity halved
+    assert not no_progress_over(polishing, 8, 1e-6)
+    moving = crawl[:7] + [(crawl[7][0] - 1e-8, crawl[7][1])]  # objective still falling
+    assert not no_progress_over(moving, 8, 1e-6)
+    assert not no_progress_over([(f, 1e-7) for f, _ in crawl], 8, 1e-6)  # converged
+    # the case-5 crawl: points 0-2 on the upper bound, point 3 just below it
+    out = snap_to_bound_plateaus(np.array([1.0, 1.0, 1.0, 0.999331, 0.647, 0.0]))
+    np.testing.assert_array_equal(out, [1.0, 1.0, 1.0, 1.0, 0.647, 0.0])
+    np.testing.assert_array_equal(snap_to_bound_plateaus(np.array([0.2, 0.0009, 0.0004, 0.0])),
+                                  [0.2, 0.0, 0.0, 0.0])  # along a chain
+    assert snap_to_bound_plateaus(np.array([0.3, 0.4, 0.5, 0.0])) is None
+    assert snap_to_bound_plateaus(np.array([0.5, 0.5005, 0.7])) is None  # near tie off the bounds
 
 
 def test_bemt_case5_analogue_converges_to_the_case4_analogue_optimum():

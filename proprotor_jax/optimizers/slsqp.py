@@ -10,12 +10,14 @@ from scipy.optimize import minimize
 
 from .common import Progress, kkt_at, make_record
 from .result import OptimizationResult
-from .ties import bend_tied_runs, separate_ties, tie_check_record, tied_points_on_bounds
+from .ties import (bend_tied_runs, separate_ties, snap_to_bound_plateaus, tie_check_record,
+                   tied_points_on_bounds)
 
 
 def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
               history=None, progress=True, iteration_offset=0, t_offset=0.0, incumbent=None,
-              evaluations_offset=0, restarts=3, stall_evaluations=6, tie_stall_iterations=3):
+              evaluations_offset=0, restarts=3, stall_evaluations=6, tie_stall_iterations=3,
+              stall_window=8):
     """Minimize with scipy's SLSQP.
 
     ``restarts``: how many times SLSQP may be started afresh (identity quasi-Newton Hessian)
@@ -30,6 +32,10 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     the bounds (a plateau: PCHIP's kink) after which SLSQP restarts from the run bent apart
     (:func:`~proprotor_jax.optimizers.ties.bend_tied_runs`); linearized at a plateau, the
     curvature rows let the plateau move only as a whole. Counts against ``restarts``.
+    ``stall_window``: accepted iterates over which the objective moving by at most
+    1e-9 (1 + |f|) while stationarity (above its tolerance) does not halve counts as a stall;
+    the restart starts from the last iterate with control points just below a plateau on a
+    bound moved onto it (:func:`~proprotor_jax.optimizers.ties.snap_to_bound_plateaus`).
 
     ``history`` is a HistoryWriter (or None); each SLSQP iteration appends a record.
     ``iteration_offset``/``t_offset``/``evaluations_offset`` continue the counts of a resumed
@@ -70,20 +76,34 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     constraints = ([cons(eq, 0)] if eq else []) + ([cons(ineq, 1)] if ineq else [])
     show = Progress(progress, "slsqp")
     count = {"it": iteration_offset, "last_x": None, "restarts_left": int(restarts),
-             "last_evaluations": None, "tied_iterates": 0}
+             "last_evaluations": None, "tied_iterates": 0, "window": []}
     groups = prob.control_point_groups() if hasattr(prob, "control_point_groups") else []
     bends = prob.control_point_bends() if hasattr(prob, "control_point_bends") else [1.0] * len(groups)
 
     def bent_apart(x):
         """x with its tied runs off the bounds bent apart, or None when it has none."""
+        return _per_group(x, [lambda v, b=b: bend_tied_runs(v, b) for b in bends])
+
+    def snapped(x):
+        """x with control points just below a plateau on a bound moved onto it, or None."""
+        return _per_group(x, [snap_to_bound_plateaus] * len(groups))
+
+    def _per_group(x, moves):
         x = np.array(x, dtype=float)
         changed = False
-        for idx, bend in zip(groups, bends):
-            moved = bend_tied_runs(x[idx], bend)
+        for idx, move in zip(groups, moves):
+            moved = move(x[idx])
             if moved is not None:
                 x[idx] = moved
                 changed = True
         return x if changed else None
+
+    def no_progress(record):
+        window = count["window"]
+        window.append((float(record["objective"]), float(record["stationarity"])))
+        del window[:-stall_window]
+        return no_progress_over(window, stall_window, stationarity_tol)
+
     if history is not None and history.records:
         count["last_x"] = np.asarray(history.records[-1]["x"], float)
 
@@ -135,6 +155,13 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
             if count["tied_iterates"] >= tie_stall_iterations and count["restarts_left"] > 0:
                 raise _Stalled(bent, f"{count['tied_iterates']} iterates in a row with tied control "
                                      "points off the bounds: restart with the tie bent apart")
+            if no_progress(accepted) and count["restarts_left"] > 0:
+                x_acc = np.asarray(accepted["x"], float)
+                x_snap = snapped(x_acc)
+                raise _Stalled(x_acc if x_snap is None else x_snap,
+                               f"no progress over {stall_window} iterates" +
+                               ("" if x_snap is None else "; control points just below a plateau on "
+                                "a bound moved onto it"))
         # the trial point was just evaluated (cached): its KKT measures cost no model run.
         # Recorded only when the run stops there; otherwise its record is made if and when
         # the line search accepts it.
@@ -174,6 +201,7 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
         count["restarts_left"] -= 1
         count["last_evaluations"] = None
         count["tied_iterates"] = 0
+        count["window"] = []
         pending["record"] = None
         restarted.append({"iteration": count["it"], "reason": why})
         if progress:
@@ -256,6 +284,19 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
         k = k_checked
     return _result(prob, x, optimizer_ok, message, nit + iteration_offset, offset, t0, history,
                    stationarity_tol, feasibility_tol, tie_check, k)
+
+
+def no_progress_over(window, length, stationarity_tol):
+    """True when ``window`` ((objective, stationarity) of the last accepted iterates, oldest
+    first) holds ``length`` iterates over which the objective moved by at most 1e-9 (1 + |f|)
+    and the stationarity, still above ``stationarity_tol``, never fell to half its first
+    value: SLSQP is crawling (a near-kink of PCHIP), not polishing."""
+    window = list(window)[-length:]
+    if len(window) < length or window[-1][1] <= stationarity_tol:
+        return False
+    fs = [w[0] for w in window]
+    return (max(fs) - min(fs) <= 1e-9 * (1.0 + abs(fs[-1]))
+            and min(w[1] for w in window[1:]) >= 0.5 * window[0][1])
 
 
 class _Stalled(Exception):

@@ -146,3 +146,30 @@ def bend_tied_runs(values, bend, gap=2e-3, tol=1e-9):
         t = (np.arange(len(run)) + 1.0) / (len(run) + 1.0)
         v[run] = np.clip(v[run] + gap * (bend * np.sin(np.pi * t) + 0.25 * t), 0.0, 1.0)
     return v
+
+
+def snap_to_bound_plateaus(values, near=1e-3, tol=1e-9):
+    """Control points within ``near`` (scaled units) of a neighbour that lies on a bound of
+    [0, 1], moved onto that bound (repeated along a chain); None when nothing moves.
+
+    Just below a plateau on a bound (e.g. chord points 1-3 on the upper bound and point 4 at
+    0.9993) the secant to the plateau is tiny and PCHIP bends sharply on that scale: SLSQP
+    then crawls with steps of 1e-5 while the optimum may be the point on the plateau. The
+    restarted run starts on the plateau; the one-sided tie check decides whether it stays.
+    """
+    v = np.array(values, dtype=np.float64).reshape(-1)
+    moved = False
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(v)):
+            if v[i] <= tol or v[i] >= 1.0 - tol:
+                continue
+            for j in (i - 1, i + 1):
+                if 0 <= j < len(v) and (v[j] <= tol or v[j] >= 1.0 - tol):
+                    bound = 0.0 if v[j] <= tol else 1.0
+                    if abs(v[i] - bound) <= near:
+                        v[i] = bound
+                        moved = changed = True
+                        break
+    return v if moved else None
