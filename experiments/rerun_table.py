@@ -43,12 +43,14 @@ def main(argv=None):
              "max scaled x difference | stopping message (rerun) |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for path in sorted(args.runs.glob("*/result.json")):
-        case = path.parent.name
+        rerun = json.loads(path.read_text())
+        # the folder names the run (e.g. case5_plateau_rule_only); result.json names its case
+        case = rerun.get("case", path.parent.name)
         committed = COMMITTED / case / "result.json"
         if not committed.is_file():
-            print(f"{case}: no committed result to compare with", file=sys.stderr)
+            print(f"{path.parent.name}: no committed result of {case} to compare with", file=sys.stderr)
             continue
-        lines.append(row(case, json.loads(path.read_text()), json.loads(committed.read_text())))
+        lines.append(row(path.parent.name, rerun, json.loads(committed.read_text())))
     text = "\n".join(lines)
     print(text)
     if args.out is not None:
