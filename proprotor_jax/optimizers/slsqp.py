@@ -197,7 +197,9 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
             return _result(prob, x_inc, True, f"kept the KKT point of iteration {incumbent['iteration']} "
                            "from the history: its ties pass the one-sided check", iteration_offset,
                            offset, t0, history, stationarity_tol, feasibility_tol, check, k_inc)
+
     def restart_from(x, why):
+        """Count a fresh start from x (returned clipped to the box) and say why."""
         count["restarts_left"] -= 1
         count["last_evaluations"] = None
         count["tied_iterates"] = 0
