@@ -11,7 +11,8 @@ off the bounds, or an exit short of the KKT tolerances, run_slsqp starts scipy's
 3. The BEMT analogue of case 5 (case 5's constraints with the BEMT model), on which SLSQP
    alone moved chord points 1-4 as one plateau and stopped at stationarity 2.3e-2: with
    restarts it converges, and to the optimum of the BEMT analogue of case 4 (the same problem
-   without the OASPL row, which is inactive there: OASPL is ~70 dB against a limit of 77.8 dB).
+   without the OASPL row, which is inactive there: OASPL 69.3 dB against a limit of 76.7 dB,
+   the BEMT baseline's 80.7 dB minus 4).
 """
 
 import re

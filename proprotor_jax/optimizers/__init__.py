@@ -32,11 +32,11 @@ def optimize(prob, method: str = "slsqp", x0=None, history_path=None, resume: bo
             best such record is the incumbent and is kept unless the resumed pass beats it.
         progress: print one line per iteration on stderr.
         options: passed to the optimizer (maxiter, stationarity_tol, feasibility_tol, ...).
-            SLSQP also takes restarts (default 3), tie_stall_iterations (3), stall_window (8)
-            and stall_evaluations (6): SLSQP starts afresh from its last accepted iterate
-            after a plateau of tied control points off the bounds persists (bent apart
-            first), a flat stretch without progress, an expensive step or an exit short of
-            the KKT tolerances (README, "Fresh restarts"; optimizers/slsqp.py).
+            SLSQP also takes restarts (default 3), tie_stall_iterations (3) and stall_window
+            (8): SLSQP starts afresh from its last accepted iterate after a plateau of tied
+            control points off the bounds persists (bent apart first), a flat stretch without
+            progress or an exit short of the KKT tolerances (README, "Fresh restarts";
+            optimizers/slsqp.py; stall_evaluations, off by default, adds expensive steps).
     Returns:
         OptimizationResult (x, success, kkt, iterations, evaluation counts, wall time, history).
     """

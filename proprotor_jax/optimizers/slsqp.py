@@ -16,26 +16,28 @@ from .ties import (bend_tied_runs, separate_ties, snap_to_bound_plateaus, tie_ch
 
 def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasibility_tol=1e-8,
               history=None, progress=True, iteration_offset=0, t_offset=0.0, incumbent=None,
-              evaluations_offset=0, restarts=3, stall_evaluations=6, tie_stall_iterations=3,
-              stall_window=8):
+              evaluations_offset=0, restarts=3, tie_stall_iterations=3, stall_window=8,
+              stall_evaluations=None):
     """Minimize with scipy's SLSQP.
 
     ``restarts``: how many times SLSQP may be started afresh (identity quasi-Newton Hessian)
-    from its last accepted iterate, after a stall (an accepted step that cost
-    ``stall_evaluations`` or more model evaluations: the line search rejected most of what
-    the quadratic model proposed) or after an exit that does not meet the KKT tolerances.
-    Why: near PCHIP plateaus (neighbouring control points almost equal) the objective and
-    the curvature rows bend sharply on the scale of the control-point differences; the BFGS
-    update then stores curvature that is wrong a step further on, and SLSQP can stall with
-    stationarity 1e-2 while a fresh start from the same point converges (test_slsqp_restart).
+    from its last accepted iterate, when it stalls on PCHIP's kinks (below) or exits short of
+    the KKT tolerances without ties (SLSQP's own test, ftol on the objective change, passes on
+    a stalled, flat stretch: the BEMT analogue of case 5 stopped at stationarity 2e-2, and a
+    fresh start from the same point converged; test_slsqp_restart).
     ``tie_stall_iterations``: accepted iterates in a row with a run of tied control points off
     the bounds (a plateau: PCHIP's kink) after which SLSQP restarts from the run bent apart
     (:func:`~proprotor_jax.optimizers.ties.bend_tied_runs`); linearized at a plateau, the
-    curvature rows let the plateau move only as a whole. Counts against ``restarts``.
+    curvature rows let the plateau move only as a whole.
     ``stall_window``: accepted iterates over which the objective moving by at most
     1e-9 (1 + |f|) while stationarity (above its tolerance) does not halve counts as a stall;
     the restart starts from the last iterate with control points just below a plateau on a
     bound moved onto it (:func:`~proprotor_jax.optimizers.ties.snap_to_bound_plateaus`).
+    ``stall_evaluations``: off by default (None); an integer restarts after an accepted step
+    that cost that many model evaluations or more. Left off because the first steps after a
+    fresh start backtrack by design: at 6, case 1 restarted three times in a row (iterations
+    44-46) and needed 166 evaluations instead of 87.
+    All restarts count against ``restarts``.
 
     ``history`` is a HistoryWriter (or None); each SLSQP iteration appends a record.
     ``iteration_offset``/``t_offset``/``evaluations_offset`` continue the counts of a resumed
@@ -148,7 +150,8 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
             spent = (None if count["last_evaluations"] is None
                      else accepted["function_evaluations"] - count["last_evaluations"])
             count["last_evaluations"] = accepted["function_evaluations"]
-            if spent is not None and spent >= stall_evaluations and count["restarts_left"] > 0:
+            if (stall_evaluations is not None and spent is not None and spent >= stall_evaluations
+                    and count["restarts_left"] > 0):
                 raise _Stalled(np.asarray(accepted["x"], float), f"the step to it cost {spent} evaluations")
             bent = bent_apart(accepted["x"])
             count["tied_iterates"] = count["tied_iterates"] + 1 if bent is not None else 0
