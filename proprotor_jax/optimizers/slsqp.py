@@ -36,7 +36,7 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     ``stall_evaluations``: off by default (None); an integer restarts after an accepted step
     that cost that many model evaluations or more. Left off because the first steps after a
     fresh start backtrack by design: at 6, case 1 restarted three times in a row (iterations
-    44-46) and needed 166 evaluations instead of 87.
+    44-46) and needed 166 evaluations instead of 103.
     All restarts count against ``restarts``.
 
     ``history`` is a HistoryWriter (or None); each SLSQP iteration appends a record.
