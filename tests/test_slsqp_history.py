@@ -49,8 +49,12 @@ class RosenbrockOnACircle:
 X0 = np.array([-1.2, 1.0, -0.5, 0.8])
 
 
-def scipy_reference():
-    """Independent run: the points where SLSQP asked for gradients, and the callback's points."""
+OPTIONS = {"maxiter": 300, "ftol": 1e-14}
+
+
+def scipy_reference(start=X0):
+    """Independent run from ``start``: the points where SLSQP asked for gradients, and the
+    callback's points."""
     grads, callbacks = [], []
     f = lambda x: RosenbrockOnACircle.parts(x)[0]
 
@@ -60,9 +64,8 @@ def scipy_reference():
 
     cons = {"type": "eq", "fun": lambda x: RosenbrockOnACircle.parts(x)[1],
             "jac": lambda x: RosenbrockOnACircle.parts(x)[3]}
-    minimize(f, X0, jac=df, method="SLSQP", bounds=list(zip(*RosenbrockOnACircle.bounds)),
-             constraints=[cons], callback=lambda x: callbacks.append(np.array(x)),
-             options={"maxiter": 300, "ftol": 1e-14})
+    minimize(f, start, jac=df, method="SLSQP", bounds=list(zip(*RosenbrockOnACircle.bounds)),
+             constraints=[cons], callback=lambda x: callbacks.append(np.array(x)), options=OPTIONS)
     return grads, callbacks
 
 

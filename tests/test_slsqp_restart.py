@@ -19,68 +19,34 @@ import re
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
+from test_slsqp_history import OPTIONS, X0, RosenbrockOnACircle, scipy_reference
 
 from proprotor_jax.optimizers.history import HistoryWriter
 from proprotor_jax.optimizers.slsqp import no_progress_over, run_slsqp
 from proprotor_jax.optimizers.ties import bend_tied_runs, snap_to_bound_plateaus, tied_runs_off_bounds
 from proprotor_jax.problem import DesignProblem
 
-X0 = np.array([-1.2, 1.0, -0.5, 0.8])
-OPTIONS = {"maxiter": 300, "ftol": 1e-14}
-
-
-def rosenbrock_on_a_circle(x):
-    x = np.asarray(x, float)
-    f = np.sum(100 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2)
-    df = np.zeros_like(x)
-    df[:-1] = -400 * x[:-1] * (x[1:] - x[:-1] ** 2) - 2 * (1 - x[:-1])
-    df[1:] += 200 * (x[1:] - x[:-1] ** 2)
-    return f, np.array([x @ x - 2.5]), df, 2 * x[None, :]
-
-
-class CountedRosenbrock:
+class CountedRosenbrock(RosenbrockOnACircle):
     """The analytic problem with a one-entry cache: ``num_evaluations`` counts distinct points,
     as DesignProblem counts model evaluations."""
 
-    constraint_names = ("circle",)
-    constraint_kinds = ("eq",)
-    bounds = (np.full(4, -2.0), np.full(4, 2.0))
-
     def __init__(self):
-        self.num_evaluations = 0
-        self.num_gradient_evaluations = 0
+        super().__init__()
         self._last = None
 
     def objective_and_constraints(self, x, gradients=True):
         x = np.asarray(x, float)
         if self._last is None or not np.array_equal(x, self._last[0]):
             self.num_evaluations += 1
-            self._last = (x.copy(), rosenbrock_on_a_circle(x))
+            self._last = (x.copy(), self.parts(x))
         f, g, df, dg = self._last[1]
         return (f, g, df, dg) if gradients else (f, g, None, None)
-
-    def evaluate(self, x):
-        return {"rpm": 0.0, "efficiency": 0.0, "thrust": 0.0, "oaspl": None}
-
-    def control_point_groups(self):
-        return []
 
 
 def gradient_points_of_scipy_from(x_start):
     """Independent scipy run from x_start: the distinct points where it asked for gradients."""
-    points = []
-
-    def df(x):
-        if not points or not np.array_equal(points[-1], x):
-            points.append(np.array(x))
-        return rosenbrock_on_a_circle(x)[2]
-
-    cons = {"type": "eq", "fun": lambda x: rosenbrock_on_a_circle(x)[1],
-            "jac": lambda x: rosenbrock_on_a_circle(x)[3]}
-    minimize(lambda x: rosenbrock_on_a_circle(x)[0], x_start, jac=df, method="SLSQP",
-             bounds=list(zip(*CountedRosenbrock.bounds)), constraints=[cons], options=OPTIONS)
-    return points
+    grads, _ = scipy_reference(x_start)
+    return [g for i, g in enumerate(grads) if i == 0 or not np.array_equal(g, grads[i - 1])]
 
 
 def test_restart_continues_the_history_from_the_accepted_iterate():

@@ -84,13 +84,13 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
 
     def bent_apart(x):
         """x with its tied runs off the bounds bent apart, or None when it has none."""
-        return _per_group(x, [lambda v, b=b: bend_tied_runs(v, b) for b in bends])
+        return per_group(x, [lambda v, b=b: bend_tied_runs(v, b) for b in bends])
 
     def snapped(x):
         """x with control points just below a plateau on a bound moved onto it, or None."""
-        return _per_group(x, [snap_to_bound_plateaus] * len(groups))
+        return per_group(x, [snap_to_bound_plateaus] * len(groups))
 
-    def _per_group(x, moves):
+    def per_group(x, moves):
         x = np.array(x, dtype=float)
         changed = False
         for idx, move in zip(groups, moves):
