@@ -56,8 +56,12 @@ from .geometry import (
     BASELINE_CHORD,
     CONTROL_POINT_FRACTIONS,
     TIP_RADIUS,
+    HUB_RADIUS,
+    NUM_BLADES,
     Design,
+    Rotor,
     baseline_design,
+    default_stations,
     omega_to_rpm,
     rotor_from_design,
     rpm_to_omega,
@@ -106,9 +110,33 @@ def aerodynamics_and_noise(design: Design, settings: CaseSettings, with_oaspl: b
     per-station loads and section data too. Everything else :func:`analyze` reports follows
     from these three numbers and the design (:func:`derived_outputs`), which is why the
     compiled Jacobian needs reverse passes for these three only."""
-    air = Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
     rotor = rotor_from_design(design, num_stations=settings.num_stations, polar=naca0012())
-    omega = design.omega
+    return rotor_aerodynamics_and_noise(rotor, design.omega, settings, with_oaspl, details)
+
+
+def station_inputs(design: Design, settings: CaseSettings):
+    """(1 + 2 n,) everything the aerodynamic and acoustic models see of a design: omega
+    [rad/s], then the PCHIP chord [m] and twist [rad] at the n blade stations. The models are
+    smooth in these; the kinks of PCHIP's limiter (tied control points) live in the map from
+    the control points to them."""
+    rotor = rotor_from_design(design, num_stations=settings.num_stations, polar=naca0012())
+    return jnp.concatenate([jnp.reshape(design.omega, (1,)), rotor.chord, rotor.twist])
+
+
+def _rotor_from_station_inputs(z, settings: CaseSettings):
+    """(rotor, omega) of a :func:`station_inputs` vector z (the stations' radii are fixed)."""
+    n = settings.num_stations
+    radii = default_stations(n)
+    rotor = Rotor(radii=radii, chord=z[1:1 + n], twist=z[1 + n:], hub_radius=HUB_RADIUS,
+                  tip_radius=TIP_RADIUS, num_blades=NUM_BLADES, polar=naca0012())
+    return rotor, z[0]
+
+
+def rotor_aerodynamics_and_noise(rotor, omega, settings: CaseSettings, with_oaspl: bool = True,
+                                 details: bool = False) -> dict:
+    """:func:`aerodynamics_and_noise` of a :class:`~proprotor_jax.Rotor` at ``omega``
+    [rad/s] (the case's operating point, model and microphone from ``settings``)."""
+    air = Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
     v_inf = settings.v_inf
     out = {}
     if settings.model == "bemt":
@@ -225,6 +253,8 @@ class _Cache:
     station_g: np.ndarray | None = None  # per-station concavity rows (concavity_form "stations")
     station_dg: np.ndarray | None = None
     reported_oaspl: float | None = None  # dB; OASPL of the reports when it is not a constraint
+    primary: np.ndarray | None = None  # the model's thrust, torque[, OASPL] at x
+    d_primary_dz: np.ndarray | None = None  # their derivatives w.r.t. the station inputs at x
 
 
 def case_settings(case: str, **overrides) -> CaseSettings:
@@ -373,7 +403,7 @@ class DesignProblem:
         x = self._check_x(x)
         c = self._cache
         if c.x is None or not np.array_equal(c.x, x):
-            values, jac, reported_oaspl = self._outputs_and_jacobian(jnp.asarray(x))
+            values, jac, reported_oaspl, primary, d_primary_dz = self._outputs_and_jacobian(jnp.asarray(x))
             values, jac, reported_oaspl = np.asarray(values), np.asarray(jac), float(reported_oaspl)
             if not np.all(np.isfinite(values)) or not np.all(np.isfinite(jac)):
                 raise FloatingPointError(f"non-finite model output at x = {x.tolist()}: {values}")
@@ -382,7 +412,8 @@ class DesignProblem:
             station_g = station_dg = None
             if self._station_rows is not None:
                 station_g, station_dg = (np.asarray(a) for a in self._station_rows(jnp.asarray(x)))
-            self._cache = _Cache(x.copy(), values, jac, station_g, station_dg, reported_oaspl)
+            self._cache = _Cache(x.copy(), values, jac, station_g, station_dg, reported_oaspl,
+                                 np.asarray(primary), np.asarray(d_primary_dz))
             self.num_evaluations += 1
             self.num_gradient_evaluations += 1
         return self._cache.values, self._cache.jacobian
@@ -423,6 +454,37 @@ class DesignProblem:
         c = self._cache
         f, g, df, dg = self._assemble(values, jac, c.station_g, c.station_dg)
         return (f, g, df, dg) if gradients else (f, g, None, None)
+
+    def one_sided_gradients(self, x, index: int, sign: float, eps: float = 1e-8):
+        """(df (13,), dg (m, 13)) on the smooth piece that a move of ``x[index]`` by
+        ``sign`` * eps enters: the derivatives at x on the other side of a PCHIP kink (tied
+        control points), to O(eps), without a run of the aerodynamic model.
+
+        The models see a design only through :func:`station_inputs` (omega and the chord and
+        twist at the stations) and are smooth there; the kink is in the spline. So the model's
+        derivatives with respect to its station inputs are taken at x (one evaluation, shared
+        with the optimizer's own at x through the cache) and chained with the geometry's
+        derivatives at x + sign eps e_index. Used by the one-sided tie check
+        (:func:`proprotor_jax.optimizers.ties.one_sided_tie_check`).
+        """
+        x = self._check_x(x)
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < x.size:
+            raise ValueError(f"index must be an integer in [0, {x.size}), got {index!r}")
+        if sign not in (1.0, -1.0):
+            raise ValueError(f"sign must be +1 or -1, got {sign!r}")
+        if not (np.isfinite(eps) and 0 < eps <= 1e-4):
+            raise ValueError(f"eps must be in (0, 1e-4], got {eps!r}")
+        self._evaluate_cached(x, need_jacobian=True)
+        c = self._cache
+        probe = x.copy()
+        probe[index] += sign * eps
+        values, jac = (np.asarray(a) for a in _compiled_chained_jacobian(self.settings, self._with_oaspl)(
+            jnp.asarray(probe), jnp.asarray(c.primary), jnp.asarray(c.d_primary_dz)))
+        station_g = station_dg = None
+        if self._station_rows is not None:
+            station_g, station_dg = (np.asarray(a) for a in self._station_rows(jnp.asarray(probe)))
+        _, _, df, dg = self._assemble(values, jac, station_g, station_dg)
+        return df, dg
 
     def traced_objective_and_constraints(self, x):
         """(f, g) as JAX values of a traced x: for optimizers that differentiate their own
@@ -500,16 +562,44 @@ def _design_from_scaled(x, settings: CaseSettings) -> Design:
                   cp_radii=TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS))
 
 
+def _output_vector(x, primary, settings: CaseSettings, with_oaspl: bool):
+    """(7,) outputs (OUTPUT_NAMES) of scaled x and the model's primary outputs (thrust [N],
+    torque [N m][, OASPL [dB]]): the cheap, geometry-only part."""
+    oaspl = primary[2] if with_oaspl else jnp.zeros(())
+    out = derived_outputs(_design_from_scaled(x, settings), settings, primary[0], primary[1], oaspl)
+    return jnp.stack([out[k] for k in OUTPUT_NAMES])
+
+
+def _chained_jacobian(x, primary, d_primary_dz, settings: CaseSettings, with_oaspl: bool):
+    """(outputs (7,), d outputs / dx (7, 13)) from the model's derivatives with respect to its
+    station inputs, d_primary_dz (n_primary, 1 + 2 n), chained with the derivatives of the
+    geometry (PCHIP) and of the derived outputs at x (forward mode: 13 inputs, geometry only)."""
+    def stations(xx):
+        return station_inputs(_design_from_scaled(xx, settings), settings)
+
+    def outputs(xx, pp):
+        return _output_vector(xx, pp, settings, with_oaspl)
+
+    dz_dx = jax.jacfwd(stations)(x)  # (1 + 2 n, 13)
+    d_x, d_p = jax.jacfwd(outputs, argnums=(0, 1))(x, primary)
+    return outputs(x, primary), d_x + d_p @ (d_primary_dz @ dz_dx)
+
+
 @functools.lru_cache(maxsize=32)
 def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool, report_oaspl: bool):
     """The one compiled function of a case: x -> (outputs (7,), d outputs / dx (7, 13),
-    reported OASPL [dB] (NaN unless ``report_oaspl`` and not ``with_oaspl``)).
+    reported OASPL [dB] (NaN unless ``report_oaspl`` and not ``with_oaspl``), primary outputs
+    (n_primary,), their derivatives with respect to the station inputs (n_primary, 1 + 2 n)).
 
     Cached by the (frozen, hashable) settings, so every DesignProblem of the same case in a
     process shares one compilation. One forward pass of the model and one vectorized reverse
     pass over its primary outputs only (thrust, torque and, when constrained, OASPL: two or
-    three cotangents, not seven); the outputs derived from them (efficiency, power, concavity)
-    are chained on by forward mode, which costs nothing next to the model.
+    three cotangents, not seven), taken with respect to the model's own inputs
+    (:func:`station_inputs`); the geometry and the outputs derived from the primary ones
+    (efficiency, power, concavity) are chained on by forward mode, which costs nothing next to
+    the model. The station derivatives are returned so that derivatives on the other side of
+    a PCHIP kink (the one-sided tie check) cost no model run
+    (:meth:`DesignProblem.one_sided_gradients`).
     """
     primary_names = ("thrust", "torque", "oaspl") if with_oaspl else ("thrust", "torque")
     # OASPL for the reports, when it is not a constraint: computed in the same forward pass
@@ -517,24 +607,27 @@ def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool, rep
     # only instead of a second run of the aerodynamic model
     reported = report_oaspl and not with_oaspl
 
-    def primary_vector(x):
-        out = aerodynamics_and_noise(_design_from_scaled(x, settings), settings,
-                                     with_oaspl=with_oaspl or reported)
+    def primary_of_stations(z):
+        rotor, omega = _rotor_from_station_inputs(z, settings)
+        out = rotor_aerodynamics_and_noise(rotor, omega, settings, with_oaspl=with_oaspl or reported)
         return jnp.stack([out[k] for k in primary_names]), jax.lax.stop_gradient(out["oaspl"])
 
-    def output_vector(x, primary):
-        oaspl = primary[2] if with_oaspl else jnp.zeros(())
-        out = derived_outputs(_design_from_scaled(x, settings), settings, primary[0], primary[1], oaspl)
-        return jnp.stack([out[k] for k in OUTPUT_NAMES])
-
     def outputs_and_jacobian(x):
-        primary, vjp, oaspl = jax.vjp(primary_vector, x, has_aux=True)
-        d_primary = jax.vmap(vjp)(jnp.eye(primary.shape[0]))[0]  # (n_primary, 13)
-        d_x, d_p = jax.jacfwd(output_vector, argnums=(0, 1))(x, primary)
+        z = station_inputs(_design_from_scaled(x, settings), settings)
+        primary, vjp, oaspl = jax.vjp(primary_of_stations, z, has_aux=True)
+        d_primary_dz = jax.vmap(vjp)(jnp.eye(primary.shape[0]))[0]  # (n_primary, 1 + 2 n)
+        values, jac = _chained_jacobian(x, primary, d_primary_dz, settings, with_oaspl)
         reported_oaspl = oaspl if reported else jnp.full((), jnp.nan)
-        return output_vector(x, primary), d_x + d_p @ d_primary, reported_oaspl
+        return values, jac, reported_oaspl, primary, d_primary_dz
 
     return jax.jit(outputs_and_jacobian)
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_chained_jacobian(settings: CaseSettings, with_oaspl: bool):
+    """jit of :func:`_chained_jacobian` (geometry only: compiles and runs in milliseconds)."""
+    return jax.jit(lambda x, primary, d_primary_dz: _chained_jacobian(x, primary, d_primary_dz,
+                                                                      settings, with_oaspl))
 
 
 def _initial_design(settings: CaseSettings) -> Design:

@@ -201,6 +201,33 @@ def test_one_sided_tie_check_matches_one_sided_differences(case1_problem):
         one_sided_tie_check(prob, z, lam)
 
 
+def test_one_sided_gradients_match_a_model_run_at_the_probe(case1_problem):
+    """DesignProblem.one_sided_gradients (the model's station derivatives at x chained with
+    the spline's at x + s eps e_i, no model run) equals the full gradient of a model run at
+    that probe, to O(eps), at each point of a three-point tie and a free point, and leaves the
+    cache at x (the optimizer's next request at x costs nothing)."""
+    prob = case1_problem
+    x = prob.initial_point()
+    x[1:4] = (0.2, 0.35, 0.5)
+    x[4:7] = 0.0
+    eps = 1e-8
+    prob.objective_and_constraints(x)
+    runs = prob.num_evaluations
+    chained = {i: prob.one_sided_gradients(x, i, 1.0, eps) for i in (3, 4, 5, 6)}
+    assert prob.num_evaluations == runs  # no model run, and x still cached
+    for i, (df, dg) in chained.items():
+        _, _, df_run, dg_run = prob.objective_and_constraints(x + eps * np.eye(13)[i], gradients=True)
+        np.testing.assert_allclose(df, df_run, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(dg, dg_run, rtol=1e-6, atol=1e-9)
+    # at the tie the plain gradient differs from the one-sided one: the check is not vacuous
+    _, _, df_tie, _ = prob.objective_and_constraints(x, gradients=True)
+    assert abs(df_tie[4] - chained[4][0][4]) > 1e-3 * abs(chained[4][0][4])
+    for bad, match in (({"index": 13}, "index"), ({"index": 2, "sign": 0.5}, "sign"),
+                       ({"index": 2, "eps": 1e-2}, "eps")):
+        with pytest.raises(ValueError, match=match):
+            prob.one_sided_gradients(x, **{"sign": 1.0, **bad})
+
+
 def test_one_sided_tie_check_prices_inequalities_only_toward_violation():
     """With inequalities, D_i is the one-sided derivative of
     Phi(z) = f + sum_eq lam g + sum_ineq lam max(0, g(z) - g(x)) along the inward move: an
