@@ -144,34 +144,35 @@ void forward(const double* p, const std::vector<int64_t>& targets, const Seg& s,
 }
 
 // Reverse sweep for K <= 3 cotangents of the same forward call at once (jax.vmap of a vjp over
-// thrust, torque and OASPL): the pair geometry is computed once and shared, only the cotangent
-// algebra is repeated. w: (K, n, 3); gp: (K, n, 3); gseg: (K, 8, m).
+// thrust, torque and OASPL). w: (K, n, 3); gp: (K, n, 3); gseg: (K, 8, m).
+//
+// Per pair the velocity depends on r1 = p - a and r2 = p - b only (r0 = r1 - r2): v = coef c,
+// c = r1 x r2, coef = gamma proj / D, proj = r0 . u, u = r1/|r1| - r2/|r2|,
+// D = 4 pi (|c|^2 + core2 |r0|^2) + floor. For a cotangent w, with W = w . c,
+//   dL/dr1 = W a1 + coef (r2 x w),   dL/dr2 = W a2 + coef (w x r1),
+//   dL/dgamma = W proj / D,          dL/dcore2 = -W coef 4 pi |r0|^2 / D,
+// where a1 = d coef/d r1 and a2 = d coef/d r2 do not depend on w:
+//   a1 = (gamma/D) (u + r0/|r1| - d1 r1/|r1|^3) - (8 pi coef/D) (r2 x c + core2 r0),
+//   a2 = (gamma/D) (-u - r0/|r2| + d2 r2/|r2|^3) - (8 pi coef/D) (c x r1 - core2 r0),
+// d1 = r0 . r1, d2 = r0 . r2. So the pair geometry and a1, a2 are computed once per pair and
+// each cotangent costs two cross products and the accumulations: the target gets
+// dL/dr1 + dL/dr2, the segment's start -dL/dr1, its end -dL/dr2.
 #define PROPROTOR_PAIR_COTANGENT(k)                                                            \
   if constexpr (K > k) {                                                                       \
     const double wx = w##k[0], wy = w##k[1], wz = w##k[2];                                     \
-    const double big_w = wx * cx + wy * cy + wz * cz;        /* dL/dcoef */                    \
-    const double p_bar = big_w * gam * inv_den;              /* dL/dproj */                    \
-    const double d_bar = -big_w * coef * inv_den * kFourPi;  /* dL/dD, D = |c|^2 + core2 r0^2 */ \
-    const double ccx = coef * wx + 2.0 * d_bar * cx, ccy = coef * wy + 2.0 * d_bar * cy,       \
-                 ccz = coef * wz + 2.0 * d_bar * cz;         /* dL/dc */                       \
-    const double e1 = p_bar * inv1, e2 = p_bar * inv2, k2 = 2.0 * d_bar * s.core2[j];          \
-    const double r0bx = e1 * r1x - e2 * r2x + k2 * q0x;                                        \
-    const double r0by = e1 * r1y - e2 * r2y + k2 * q0y;                                        \
-    const double r0bz = e1 * r1z - e2 * r2z + k2 * q0z;                                        \
-    const double f1 = p_bar * d1 * inv1 * inv1 * inv1;                                         \
-    const double f2 = p_bar * d2 * inv2 * inv2 * inv2;                                         \
-    const double r1bx = e1 * q0x - f1 * r1x + (r2y * ccz - r2z * ccy);                         \
-    const double r1by = e1 * q0y - f1 * r1y + (r2z * ccx - r2x * ccz);                         \
-    const double r1bz = e1 * q0z - f1 * r1z + (r2x * ccy - r2y * ccx);                         \
-    const double r2bx = -e2 * q0x + f2 * r2x + (ccy * r1z - ccz * r1y);                        \
-    const double r2by = -e2 * q0y + f2 * r2y + (ccz * r1x - ccx * r1z);                        \
-    const double r2bz = -e2 * q0z + f2 * r2z + (ccx * r1y - ccy * r1x);                        \
-    sx##k += r1bx + r2bx; sy##k += r1by + r2by; sz##k += r1bz + r2bz;                          \
+    const double big_w = wx * cx + wy * cy + wz * cz;                                          \
+    const double g1x = big_w * a1x + coef * (r2y * wz - r2z * wy);                             \
+    const double g1y = big_w * a1y + coef * (r2z * wx - r2x * wz);                             \
+    const double g1z = big_w * a1z + coef * (r2x * wy - r2y * wx);                             \
+    const double g2x = big_w * a2x + coef * (wy * r1z - wz * r1y);                             \
+    const double g2y = big_w * a2y + coef * (wz * r1x - wx * r1z);                             \
+    const double g2z = big_w * a2z + coef * (wx * r1y - wy * r1x);                             \
+    sx##k += g1x + g2x; sy##k += g1y + g2y; sz##k += g1z + g2z;                                \
     double* G = A##k;                                                                          \
-    G[j] -= r1bx + r0bx; G[m + j] -= r1by + r0by; G[2 * m + j] -= r1bz + r0bz;                 \
-    G[3 * m + j] += r0bx - r2bx; G[4 * m + j] += r0by - r2by; G[5 * m + j] += r0bz - r2bz;     \
-    G[6 * m + j] += big_w * proj * inv_den;                                                    \
-    G[7 * m + j] += d_bar * s.r0s[j];                                                          \
+    G[j] -= g1x; G[m + j] -= g1y; G[2 * m + j] -= g1z;                                         \
+    G[3 * m + j] -= g2x; G[4 * m + j] -= g2y; G[5 * m + j] -= g2z;                             \
+    G[6 * m + j] += big_w * gam_bar;                                                           \
+    G[7 * m + j] += big_w * core_bar;                                                          \
   }
 
 template <int K>
@@ -214,6 +215,18 @@ void backward(const double* p, int64_t n_points, const std::vector<int64_t>& tar
           const double d2 = q0x * r2x + q0y * r2y + q0z * r2z;
           const double proj = d1 * inv1 - d2 * inv2;
           const double coef = gam * proj * inv_den;
+          // a1, a2 (see above): alpha (t1 or t2) + beta (the cross terms)
+          const double alpha = gam * inv_den, beta = -2.0 * kFourPi * coef * inv_den;
+          const double h1 = inv1 * (1.0 - d1 * inv1 * inv1), h2 = inv2 * (1.0 + d2 * inv2 * inv2);
+          const double k2 = beta * s.core2[j];
+          // t1 = h1 r1 - inv2 r2 + inv1 r0,  t2 = -inv1 r1 + h2 r2 - inv2 r0
+          const double a1x = alpha * (h1 * r1x - inv2 * r2x + inv1 * q0x) + beta * (r2y * cz - r2z * cy) + k2 * q0x;
+          const double a1y = alpha * (h1 * r1y - inv2 * r2y + inv1 * q0y) + beta * (r2z * cx - r2x * cz) + k2 * q0y;
+          const double a1z = alpha * (h1 * r1z - inv2 * r2z + inv1 * q0z) + beta * (r2x * cy - r2y * cx) + k2 * q0z;
+          const double a2x = alpha * (h2 * r2x - inv1 * r1x - inv2 * q0x) + beta * (cy * r1z - cz * r1y) - k2 * q0x;
+          const double a2y = alpha * (h2 * r2y - inv1 * r1y - inv2 * q0y) + beta * (cz * r1x - cx * r1z) - k2 * q0y;
+          const double a2z = alpha * (h2 * r2z - inv1 * r1z - inv2 * q0z) + beta * (cx * r1y - cy * r1x) - k2 * q0z;
+          const double gam_bar = proj * inv_den, core_bar = 0.5 * beta * s.r0s[j];
           PROPROTOR_PAIR_COTANGENT(0)
           PROPROTOR_PAIR_COTANGENT(1)
           PROPROTOR_PAIR_COTANGENT(2)
