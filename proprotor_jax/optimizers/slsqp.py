@@ -181,8 +181,7 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     def tie_check_passes(x):
         """(passed, record, kkt): the one-sided tie check at a KKT point whose ties lie on
         bounds; (False, None, kkt or None) when it does not apply (no KKT point, or a tie off
-        the bounds). ``kkt`` (the measures at x, when computed) spares _result a model
-        evaluation: the check's probes evict x from the problem's one-entry cache."""
+        the bounds). ``kkt``: the measures at x, when computed, passed on to _result."""
         tied, on_bounds = tied_points_on_bounds(prob, x)
         if not tied or not on_bounds:
             return False, None, None
@@ -252,8 +251,8 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
     nit = int(res.nit)
     # PCHIP's limiter is not differentiable where neighbouring control points tie (e.g. two
     # chord points both at the lower bound), and SLSQP can stop there on the derivative of the
-    # wrong side. Ties on bounds are settled by the one-sided check (one gradient per tied
-    # point); otherwise restart from the tie pulled apart and keep the restart if it is better.
+    # wrong side. Ties on bounds are settled by the one-sided check (no model run: the
+    # model's station derivatives at x chained with the spline's); otherwise restart from the tie pulled apart and keep the restart if it is better.
     checked_x = np.clip(res.x, lower, upper)
     if stop is not None:  # checked in the callback: no ties, or ties that pass
         passed, tie_check, k_checked = True, stop.tie_check, stop.kkt
@@ -285,7 +284,7 @@ def run_slsqp(prob, x0, *, maxiter=300, ftol=1e-12, stationarity_tol=1e-6, feasi
                    f"resumed pass ended {'worse' if res.success else 'unconverged'} ({res.message})")
     if not np.array_equal(x, checked_x):  # a restart or the incumbent replaced the checked point
         _, tie_check, k_checked = tie_check_passes(x)
-    if k_checked is not None:  # measured at x itself (by the tie check), before its probes
+    if k_checked is not None:  # measured at x itself (by the tie check)
         k = k_checked
     return _result(prob, x, optimizer_ok, message, nit + iteration_offset, offset, t0, history,
                    stationarity_tol, feasibility_tol, tie_check, k)
