@@ -4,9 +4,11 @@
 //   v(p) = sum_j gamma_j/(4 pi) (r1 x r2) (r0 . (r1/|r1| - r2/|r2|)) / (|r1 x r2|^2 + core2_j |r0|^2),
 // with the same floors (1e-24 m^2 under the square roots, 1e-40 m^4 in the denominator).
 // The reverse pass is one fused sweep over all (target, segment) pairs: the target cotangents
-// are summed in registers, the segment cotangents in per-thread arrays (reduced at the end), so
-// it costs about 1.5 forward sweeps and stores nothing but its inputs. Several cotangents of
-// one forward call (a (K, n, 3) stack, K <= 3 per sweep) share one sweep's pair geometry.
+// are summed in registers, the segment cotangents in per-thread arrays (reduced at the end), and
+// it stores nothing but its inputs. Several cotangents of one forward call (a (K, n, 3) stack,
+// K <= 3 per sweep) share one sweep's pair geometry and the derivatives of the pair's
+// coefficient. Cost: about 1.6 forward sweeps for one cotangent, 2.5 for three
+// (experiments/benchmarks/biot_savart_kernel.py).
 //
 // Built at first use by native.py (g++ -O3 -march=native -fopenmp-simd -fno-math-errno: IEEE
 // arithmetic, no fast-math; `#pragma omp simd` vectorizes the inner loop over segments).

@@ -6,7 +6,8 @@ IEEE arithmetic, per-user cache keyed by source, flags, jaxlib version and CPU f
 
 Why: XLA's CPU code for the kernel's reverse pass (many per-pair cotangent arrays
 materialized and reduced along both axes) runs 8-15x slower than its forward pass; the native
-reverse pass is one fused sweep at about 1.5 forward sweeps. See experiments/benchmarks/uvlm.py.
+reverse pass is one fused sweep at about 1.6 forward sweeps (2.5 for three stacked cotangents).
+See experiments/benchmarks/uvlm.py and experiments/benchmarks/biot_savart_kernel.py.
 
 If no compiler is available or the build fails, :func:`available` returns False (the reason is
 in :func:`unavailable_reason`) and kernel.py uses its pure-JAX implementation. The environment
