@@ -69,7 +69,22 @@ def test_committed_result_reevaluates(path):
           f"active {kkt['active_constraints']}")
     assert kkt["feasibility"] <= FEASIBILITY_ACCEPT
     assert kkt["stationarity"] <= STATIONARITY_ACCEPT
-    assert sorted(kkt["active_constraints"]) == sorted(result["active_constraints"])
+    recorded_lam = np.asarray(result["kkt"]["multipliers"], dtype=float)
+    if sorted(kkt["active_constraints"]) != sorted(result["active_constraints"]):
+        # A degenerate active set (e.g. curvature rows at a plateau on a bound, whose
+        # gradients are linearly dependent with the bounds'): the multipliers are not unique
+        # and the fit's choice moves with round-off (timing_reruns/case5: chord_concavity[10]
+        # carries 4e-5 in the recorded fit, 0 in today's). Accept that only where the names
+        # that differ are geometrically active and the recorded multipliers still certify x
+        # with today's gradients.
+        differ = set(kkt["active_constraints"]) ^ set(result["active_constraints"])
+        gap = {n: float(g[prob.constraint_names.index(n)]) for n in differ}
+        assert all(v >= -1e-6 for v in gap.values()), f"active sets differ off the boundary: {gap}"
+        _, _, df, dg = prob.objective_and_constraints(x, gradients=True)
+        residual = df + np.asarray(dg).T @ recorded_lam + np.asarray(result["kkt"]["bound_multipliers"])
+        print(f"  active sets differ in {sorted(differ)}; recorded multipliers: stationarity "
+              f"{np.max(np.abs(residual)):.2e}")
+        assert np.max(np.abs(residual)) <= STATIONARITY_ACCEPT
     # control points tied on bounds: the one-sided check, recomputed (it must have been run)
     tied, on_bounds = tied_points_on_bounds(prob, x)
     if tied:
@@ -78,8 +93,16 @@ def test_committed_result_reevaluates(path):
         d = one_sided_tie_check(prob, x, kkt["multipliers"])
         print(f"  one-sided tie check: {({i: round(v, 6) for i, v in d.items()})}")
         assert min(d.values()) >= -STATIONARITY_ACCEPT
-        np.testing.assert_allclose(list(d.values()), result["kkt"]["tie_check"]["one_sided_lagrangian_derivatives"],
-                                   rtol=1e-6, atol=1e-9)
+        # the recorded check, recomputed with the recorded multipliers. Results before
+        # 2026-12-17 took the derivatives from a model run at each probe x + 1e-8 inward; the
+        # check now chains the model's derivatives at x with the spline's at the probe (no
+        # model run). The two differ by up to 1.2e-4 relative on the isolated-rotor cases
+        # (case2_auglag, chord point 3; 2e-10 on case 6): the model's gradient changes that
+        # much over the probe's 1e-8 step there. Hence rtol 1e-3, not round-off.
+        d_recorded = one_sided_tie_check(prob, x, recorded_lam)
+        np.testing.assert_allclose(list(d_recorded.values()),
+                                   result["kkt"]["tie_check"]["one_sided_lagrangian_derivatives"],
+                                   rtol=1e-3, atol=1e-9)
     # the concavity the constraints stand for, checked on the unaggregated curvatures: exact
     # per station or with the conservative KS; within ln(n)/rho of the wrong sign with the
     # permissive KS
