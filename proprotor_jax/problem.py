@@ -44,6 +44,7 @@ import functools
 import json
 import pathlib
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -56,12 +57,8 @@ from .geometry import (
     BASELINE_CHORD,
     CONTROL_POINT_FRACTIONS,
     TIP_RADIUS,
-    HUB_RADIUS,
-    NUM_BLADES,
     Design,
-    Rotor,
     baseline_design,
-    default_stations,
     omega_to_rpm,
     rotor_from_design,
     rpm_to_omega,
@@ -124,11 +121,11 @@ def station_inputs(design: Design, settings: CaseSettings):
 
 
 def _rotor_from_station_inputs(z, settings: CaseSettings):
-    """(rotor, omega) of a :func:`station_inputs` vector z (the stations' radii are fixed)."""
+    """(rotor, omega) of a :func:`station_inputs` vector z: the rotor ``rotor_from_design``
+    builds (stations, hub, tip, blades, polar), with z's chord and twist."""
     n = settings.num_stations
-    radii = default_stations(n)
-    rotor = Rotor(radii=radii, chord=z[1:1 + n], twist=z[1 + n:], hub_radius=HUB_RADIUS,
-                  tip_radius=TIP_RADIUS, num_blades=NUM_BLADES, polar=naca0012())
+    template = rotor_from_design(baseline_design(), num_stations=n, polar=naca0012())
+    rotor = eqx.tree_at(lambda r: (r.chord, r.twist), template, (z[1:1 + n], z[1 + n:]))
     return rotor, z[0]
 
 

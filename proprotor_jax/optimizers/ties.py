@@ -62,12 +62,11 @@ def one_sided_tie_check(prob, x, multipliers, eps=1e-8):
         D_i = s_i df/dx_i + sum_eq lam_j s_i dg_j/dx_i + sum_ineq lam_j max(0, s_i dg_j/dx_i),
 
     with the derivatives on the smooth piece that the inward move enters, evaluated at
-    x + eps * s_i * e_i (error O(eps)): for a DesignProblem by
+    x + eps * s_i * e_i (error O(eps)), by
     :meth:`~proprotor_jax.DesignProblem.one_sided_gradients` (the model's derivatives at x,
-    where it is smooth, chained with the spline's at the probe: no model run per tied point);
-    for other problems by a gradient evaluation at the probe. An equality is held (its multiplier prices the
-    correction); an active inequality is priced only where the move pushes it toward violation.
-    Where the move relaxes it (s_i dg_j/dx_i < 0) it earns nothing: an inequality that becomes
+    where it is smooth, chained with the spline's at the probe: no model run per tied point).
+    An equality is held (its multiplier prices the correction); an active inequality is
+    priced only where the move pushes it toward violation. Where the move relaxes it (s_i dg_j/dx_i < 0) it earns nothing: an inequality that becomes
     inactive cannot pay for a worse objective, so counting its multiplier there (the plain
     Lagrangian derivative) would call an optimum a failure (case 4: the hub chord point of a
     plateau relaxes the curvature row that holds it at the tie). D_i >= 0 for all i: no single
@@ -91,12 +90,7 @@ def one_sided_tie_check(prob, x, multipliers, eps=1e-8):
     out = {}
     for i in tied:
         s = 1.0 if x[i] <= 0.5 else -1.0
-        if hasattr(prob, "one_sided_gradients"):  # the model's derivatives at x, no model run
-            df, dg = prob.one_sided_gradients(x, i, s, eps)
-        else:
-            probe = x.copy()
-            probe[i] += s * eps
-            _, _, df, dg = prob.objective_and_constraints(probe, gradients=True)
+        df, dg = prob.one_sided_gradients(x, i, s, eps)  # the model's derivatives at x: no model run
         move = s * np.asarray(dg).reshape(len(lam), -1)[:, i]  # constraint change per unit move
         priced = np.where(is_eq, lam * move, lam * np.maximum(move, 0.0))
         out[i] = float(s * np.asarray(df)[i] + np.sum(priced))
