@@ -1,0 +1,104 @@
+"""Convergence of the vortex lattice in every numerical parameter, at the baseline and the
+committed optima of cases 2-6.
+
+From the cases' settings (20 stations, 8 chordwise panels, 3 revolutions of 20 steps, the
+cases' corrections: Prandtl-Glauert off, section drag and stall limit on), each parameter is
+refined alone: the vortex cores divided by 3 (``core_scale``), the chordwise panels doubled,
+the stations doubled (the design's PCHIP sampled at 40 stations, one lattice strip each), the
+steps per revolution doubled, the revolutions doubled. Isolated rotor in axial flow, the cases'
+operating point (case 6's blade without its wing). Prints and writes the thrust and torque
+changes against the settings' values.
+
+    python experiments/lattice_convergence.py [--designs baseline case2 ...] [--out DIR] [--merge]
+
+Writes DIR/results.json and DIR/table.md (default experiments/results/lattice_convergence).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import time
+
+import equinox as eqx
+import numpy as np
+
+import proprotor_jax as pj
+from proprotor_jax.problem import case_settings
+
+ROOT = pathlib.Path(__file__).resolve().parent
+SETTINGS = dict(num_stations=20, num_chord=8, num_revolutions=3, steps_per_revolution=20)
+REFINEMENTS = {
+    "cores / 3": dict(core_scale=1.0 / 3.0),
+    "2 x chordwise panels": dict(num_chord=16),
+    "2 x stations": dict(num_stations=40),
+    "2 x steps per revolution": dict(steps_per_revolution=40),
+    "2 x revolutions": dict(num_revolutions=6),
+}
+
+
+def design_of(label: str) -> pj.Design:
+    if label == "baseline":
+        return pj.baseline_design()
+    final = json.loads((ROOT / "results" / label / "result.json").read_text())["final"]
+    return pj.Design(pj.rpm_to_omega(final["rpm"]), final["chord_cp"], final["twist_cp"])
+
+
+@eqx.filter_jit
+def loads(rotor, omega, v_inf, air, num_chord, num_revolutions, steps_per_revolution, core_scale):
+    sim = pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=omega, air=air, num_chord=num_chord,
+                           num_revolutions=num_revolutions, steps_per_revolution=steps_per_revolution,
+                           core_scale=core_scale, corrections=pj.uvlm.Corrections(prandtl_glauert=False))
+    return sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution
+
+
+def evaluate(design, air, v_inf, num_stations, num_chord, num_revolutions, steps_per_revolution, core_scale=1.0):
+    rotor = pj.rotor_from_design(design, num_stations=num_stations)
+    thrust, torque = loads(rotor, design.omega, v_inf, air, num_chord, num_revolutions, steps_per_revolution,
+                           core_scale)
+    return float(thrust), float(torque)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--designs", nargs="+", default=["baseline", "case2", "case3", "case4", "case5", "case6"])
+    ap.add_argument("--out", default=str(ROOT / "results" / "lattice_convergence"))
+    ap.add_argument("--merge", action="store_true", help="keep the other designs of an existing results.json")
+    args = ap.parse_args()
+    case = case_settings("case2")
+    air = pj.Atmosphere(case.density, case.speed_of_sound, case.viscosity)
+    out = pathlib.Path(args.out)
+    rows = {}
+    if args.merge and (out / "results.json").is_file():
+        rows = json.loads((out / "results.json").read_text())["designs"]
+    for label in args.designs:
+        if label != "baseline" and not (ROOT / "results" / label / "result.json").is_file():
+            print(f"{label}: no committed result, skipped")
+            continue
+        design = design_of(label)
+        t0 = time.time()
+        base = evaluate(design, air, case.v_inf, **SETTINGS)
+        rows[label] = {"settings": dict(thrust=base[0], torque=base[1])}
+        print(f"{label}: thrust {base[0]:.3f} N, torque {base[1]:.5f} N m", flush=True)
+        for name, change in REFINEMENTS.items():
+            t, q = evaluate(design, air, case.v_inf, **{**SETTINGS, **change})
+            rows[label][name] = dict(thrust=t, torque=q, thrust_change=t / base[0] - 1, torque_change=q / base[1] - 1)
+            print(f"  {name:26} thrust {t / base[0] - 1:+.2%}  torque {q / base[1] - 1:+.2%}", flush=True)
+        print(f"  ({time.time() - t0:.0f} s)", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(dict(settings=SETTINGS, designs=rows), indent=1))
+    lines = ["# Vortex-lattice convergence (thrust / torque change against the cases' settings)", "",
+             "Settings: 20 stations, 8 chordwise panels, 3 revolutions x 20 steps; isolated rotor at the cases' "
+             "operating point, Prandtl-Glauert off, section drag and stall limit on. Written by "
+             "experiments/lattice_convergence.py.", "",
+             "| design | T [N] | Q [N m] | " + " | ".join(REFINEMENTS) + " |",
+             "|---|---|---|" + "---|" * len(REFINEMENTS)]
+    for label, r in rows.items():
+        cells = [f"{r[n]['thrust_change']:+.2%} / {r[n]['torque_change']:+.2%}" for n in REFINEMENTS]
+        lines.append(f"| {label} | {r['settings']['thrust']:.2f} | {r['settings']['torque']:.4f} | " + " | ".join(cells) + " |")
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
