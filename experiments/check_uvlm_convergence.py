@@ -19,7 +19,7 @@ import time
 import jax
 import numpy as np
 
-from proprotor_jax.problem import DesignProblem, _design_from_scaled, analyze
+from proprotor_jax.problem import DesignProblem, design_from_scaled, analyze
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parent
 
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     for label, change in variants:
         s = dataclasses.replace(base, **change)
         t0 = time.perf_counter()
-        out = jax.jit(lambda x, s=s: analyze(_design_from_scaled(x, s), s, with_oaspl=False))(x)
+        out = jax.jit(lambda x, s=s: analyze(design_from_scaled(x, s), s, with_oaspl=False))(x)
         print(f"{label:48s} {float(out['thrust']):9.3f} {float(out['torque']):8.4f} "
               f"{float(out['efficiency']):7.4f} {time.perf_counter() - t0:6.0f}", flush=True)
     return 0

@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 
 from proprotor_jax.geometry import TIP_RADIUS  # noqa: E402
 from proprotor_jax.optimizers.history import read_history  # noqa: E402
-from proprotor_jax.problem import DesignProblem, _design_from_scaled, analyze  # noqa: E402
+from proprotor_jax.problem import DesignProblem, design_from_scaled, analyze  # noqa: E402
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parent
 
@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     values, finals = {}, {}
     for model, s in settings.items():
         t0 = time.perf_counter()
-        fn = jax.jit(lambda x, s=s: analyze(_design_from_scaled(x, s), s, with_oaspl=False, details=True))
+        fn = jax.jit(lambda x, s=s: analyze(design_from_scaled(x, s), s, with_oaspl=False, details=True))
         rows = [{k: np.asarray(v) for k, v in fn(jnp.asarray(x)).items()} for x in xs]
         values[model] = {"efficiency": [float(r["efficiency"]) for r in rows],
                          "thrust": [float(r["thrust"]) for r in rows]}

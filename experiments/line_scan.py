@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from proprotor_jax.problem import DesignProblem, _design_from_scaled, analyze
+from proprotor_jax.problem import DesignProblem, design_from_scaled, analyze
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parent
 
@@ -51,7 +51,7 @@ def _parse_setting(text: str, settings):
 
 def scan(settings, x_end, direction, ts, out_path=None):
     """Rows (t, thrust, efficiency, oaspl) of the forward model along x_end + t direction."""
-    f = jax.jit(lambda x: analyze(_design_from_scaled(x, settings), settings, with_oaspl=settings.acoustic))
+    f = jax.jit(lambda x: analyze(design_from_scaled(x, settings), settings, with_oaspl=settings.acoustic))
     rows = []
     for t in ts:
         t0 = time.perf_counter()

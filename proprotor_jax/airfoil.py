@@ -26,11 +26,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from .spline import (
-    _pchip_edge,
     akima_slopes,
     bucket_interval,
     bucket_table,
     hermite_coefficients,
+    pchip_end_slope,
     pchip_interior_slope,
     pchip_slopes,
 )
@@ -299,10 +299,10 @@ def _pchip_window(knots, w, j, q, vals):
     m0, m1, m2 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
     far_first = (jax.lax.stop_gradient(vals[..., 2, :]) - vals[..., 1, :]) / h1
     far_last = (vals[..., 2, :] - jax.lax.stop_gradient(vals[..., 1, :])) / h1
-    slopes = jnp.stack([_pchip_edge(h0, h1, m0, m1, far_first),
+    slopes = jnp.stack([pchip_end_slope(h0, h1, m0, m1, far_first),
                         pchip_interior_slope(h0, h1, m0, m1),
                         pchip_interior_slope(h1, h2, m1, m2),
-                        _pchip_edge(h2, h1, m2, m1, far_last)], axis=-2)  # (..., 4, 2)
+                        pchip_end_slope(h2, h1, m2, m1, far_last)], axis=-2)  # (..., 4, 2)
     local = (j - w)[..., None] == jnp.arange(4)  # one-hot of the interval's left knot
     right = (j - w + 1)[..., None] == jnp.arange(4)
     pick = lambda a, oh: jnp.sum(jnp.where(oh[..., None], a, 0.0), axis=-2)  # noqa: E731

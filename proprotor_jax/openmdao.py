@@ -43,7 +43,7 @@ import openmdao.api as om
 
 from .geometry import CONTROL_POINT_FRACTIONS, TIP_RADIUS, Design, rpm_to_omega
 from .optimizers.ties import separate_ties  # noqa: F401  (public here for OpenMDAO users)
-from .problem import _initial_design, analyze, experiments_dir
+from .problem import analyze, experiments_dir, load_initial_design
 from .settings import CaseSettings
 
 #: Every output the component can provide, in this order.
@@ -122,7 +122,7 @@ class DesignComponent(om.ExplicitComponent):
             raise ValueError(f"outputs must be distinct names from {OUTPUTS}, got {names}")
         self.output_names = tuple(n for n in OUTPUTS if n in names)  # fixed order
         self.settings = case_settings(self.options["case"], **(self.options["overrides"] or {}))
-        self.initial_design = _initial_design(self.settings)
+        self.initial_design = load_initial_design(self.settings)
         self.cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
         d = self.initial_design
         self.add_input("omega", val=float(d.omega), units="rad/s", desc="rotation rate")

@@ -242,7 +242,7 @@ def _station_concavity_rows(design: Design, settings: CaseSettings):
 def _compiled_station_concavity(settings: CaseSettings):
     """jit(x -> (rows, d rows / dx)) for concavity_form "stations" (forward mode: 13 inputs)."""
     def rows(x):
-        return _station_concavity_rows(_design_from_scaled(x, settings), settings)
+        return _station_concavity_rows(design_from_scaled(x, settings), settings)
 
     return jax.jit(lambda x: (rows(x), jax.jacfwd(rows)(x)))
 
@@ -303,7 +303,7 @@ class DesignProblem:
         self._oaspl_fn = None
         self._lower_phys, self._span_phys = _physical_bounds(settings)
         self._cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
-        self._initial_design = initial_design if initial_design is not None else _initial_design(settings)
+        self._initial_design = initial_design if initial_design is not None else load_initial_design(settings)
         self._x0 = self._scaled_within_bounds(self._initial_design, "initial design")
         # resolved before compilation so that a bad reference fails fast
         self._x_reference = (None if settings.reference_design is None else self._scaled_within_bounds(
@@ -395,7 +395,7 @@ class DesignProblem:
         return (p - self._lower_phys) / self._span_phys
 
     def _design_traced(self, x):
-        return _design_from_scaled(x, self.settings)
+        return design_from_scaled(x, self.settings)
 
     def _check_x(self, x) -> np.ndarray:
         try:
@@ -510,7 +510,7 @@ class DesignProblem:
         v = dict(zip(OUTPUT_NAMES, self._output_vector(x)))
         g = []
         if self._station_rows is not None:
-            rows = _station_concavity_rows(_design_from_scaled(x, self.settings), self.settings)
+            rows = _station_concavity_rows(design_from_scaled(x, self.settings), self.settings)
         station = 0
         for name in self.constraint_names:
             if name.endswith("]"):
@@ -573,7 +573,19 @@ def _physical_bounds(settings: CaseSettings):
     return lo, hi - lo
 
 
-def _design_from_scaled(x, settings: CaseSettings) -> Design:
+def design_from_scaled(x, settings: CaseSettings) -> Design:
+    """The :class:`~proprotor_jax.geometry.Design` of a scaled design vector.
+
+    Args:
+        x: (13,) scaled design vector in [0, 1] (rpm, chord_cp[6], twist_cp[6]); traceable, and
+            values outside [0, 1] map affinely beyond the bounds (no clipping).
+        settings: the case, whose ``rpm_bounds``, ``chord_bounds`` [m] and ``twist_bounds``
+            [rad] define the map p = lower + (upper - lower) x.
+
+    Returns:
+        Design with omega [rad/s], chord_cp [m], twist_cp [rad] at the study's control-point
+        radii. Differentiable in ``x``.
+    """
     lower, span = _physical_bounds(settings)
     p = jnp.asarray(lower) + jnp.asarray(span) * x
     return Design(rpm_to_omega(p[0]), p[1 : 1 + NUM_CP], p[1 + NUM_CP :],
@@ -584,7 +596,7 @@ def _output_vector(x, primary, settings: CaseSettings, with_oaspl: bool):
     """(7,) outputs (OUTPUT_NAMES) of scaled x and the model's primary outputs (thrust [N],
     torque [N m][, OASPL [dB]]): the cheap, geometry-only part."""
     oaspl = primary[2] if with_oaspl else jnp.zeros(())
-    out = derived_outputs(_design_from_scaled(x, settings), settings, primary[0], primary[1], oaspl)
+    out = derived_outputs(design_from_scaled(x, settings), settings, primary[0], primary[1], oaspl)
     return jnp.stack([out[k] for k in OUTPUT_NAMES])
 
 
@@ -593,7 +605,7 @@ def _chained_jacobian(x, primary, d_primary_dz, settings: CaseSettings, with_oas
     station inputs, d_primary_dz (n_primary, 1 + 2 n), chained with the derivatives of the
     geometry (PCHIP) and of the derived outputs at x (forward mode: 13 inputs, geometry only)."""
     def stations(xx):
-        return station_inputs(_design_from_scaled(xx, settings), settings)
+        return station_inputs(design_from_scaled(xx, settings), settings)
 
     def outputs(xx, pp):
         return _output_vector(xx, pp, settings, with_oaspl)
@@ -631,7 +643,7 @@ def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool, rep
         return jnp.stack([out[k] for k in primary_names]), jax.lax.stop_gradient(out["oaspl"])
 
     def outputs_and_jacobian(x):
-        z = station_inputs(_design_from_scaled(x, settings), settings)
+        z = station_inputs(design_from_scaled(x, settings), settings)
         primary, vjp, oaspl = jax.vjp(primary_of_stations, z, has_aux=True)
         d_primary_dz = jax.vmap(vjp)(jnp.eye(primary.shape[0]))[0]  # (n_primary, 1 + 2 n)
         values, jac = _chained_jacobian(x, primary, d_primary_dz, settings, with_oaspl)
@@ -648,7 +660,15 @@ def _compiled_chained_jacobian(settings: CaseSettings, with_oaspl: bool):
                                                                       settings, with_oaspl))
 
 
-def _initial_design(settings: CaseSettings) -> Design:
+def load_initial_design(settings: CaseSettings) -> Design:
+    """The starting design that ``settings.initial_design`` names.
+
+    ``"baseline"`` gives the study's propeller at ``settings.initial_rpm``; any other value is a
+    path to a result.json whose ``final`` design (rpm, chord_cp [m], twist_cp [rad]) is used.
+
+    Raises:
+        ValueError: naming ``initial_design`` when the path is not a file.
+    """
     return _design_from_source(settings.initial_design, settings, "initial_design")
 
 

@@ -60,16 +60,19 @@ def pchip_slopes(x, y):
         return jnp.concatenate([m, m], axis=0)
     interior = pchip_interior_slope(h[:-1], h[1:], m[:-1], m[1:])
     # the far secant of each end stencil, with the far value's derivative removed at an exact
-    # tie of the near secant (see _pchip_edge)
+    # tie of the near secant (see pchip_end_slope)
     far_first = (lax.stop_gradient(y[2]) - y[1]) / h[1]
     far_last = (y[-2] - lax.stop_gradient(y[-3])) / h[-2]
-    first = _pchip_edge(h[0], h[1], m[0], m[1], far_first)
-    last = _pchip_edge(h[-1], h[-2], m[-1], m[-2], far_last)
+    first = pchip_end_slope(h[0], h[1], m[0], m[1], far_first)
+    last = pchip_end_slope(h[-1], h[-2], m[-1], m[-2], far_last)
     return jnp.concatenate([first[None], interior, last[None]], axis=0)
 
 
-def _pchip_edge(h0, h1, m0, m1, m1_far_stopped):
+def pchip_end_slope(h0, h1, m0, m1, m1_far_stopped):
     """One-sided three-point end slope with SciPy's shape-preserving adjustments.
+
+    ``h0``, ``h1`` are the widths of the end interval and its neighbour, ``m0``, ``m1`` their
+    secant slopes (broadcast); the result is the slope at the end knot.
 
     At an exact tie of the near secant (m0 == 0, e.g. a constant chord) the end slope is not
     differentiable: moving the far value y2 alone gives d of the opposite sign to the (zero)
@@ -205,6 +208,7 @@ __all__ = [
     "akima",
     "pchip_slopes",
     "pchip_interior_slope",
+    "pchip_end_slope",
     "bucket_table",
     "bucket_interval",
     "akima_slopes",

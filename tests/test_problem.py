@@ -188,17 +188,17 @@ def test_bad_input(case1, tmp_path):
 
 def test_result_file_roundtrip_as_initial_design(case1, tmp_path):
     """A result.json's final design can start another case (as case 3 starts from case 1)."""
-    from proprotor_jax.problem import _initial_design
+    from proprotor_jax.problem import load_initial_design
 
     x = np.clip(case1.initial_point() + 0.03, 0, 1)
     d = case1.design_from_x(x)
     path = tmp_path / "result.json"
     path.write_text(json.dumps({"final": {"rpm": float(d.rpm), "chord_cp": np.asarray(d.chord_cp).tolist(),
                                           "twist_cp": np.asarray(d.twist_cp).tolist()}}))
-    start = _initial_design(CaseSettings(initial_design=str(path)))
+    start = load_initial_design(CaseSettings(initial_design=str(path)))
     np.testing.assert_allclose(case1.x_from_design(start), x, atol=1e-12)
     with pytest.raises(ValueError, match="initial_design"):
-        _initial_design(CaseSettings(initial_design=str(tmp_path / "none.json")))
+        load_initial_design(CaseSettings(initial_design=str(tmp_path / "none.json")))
 
 
 def test_reference_design_sets_targets_of_a_warm_start(case1, tmp_path):

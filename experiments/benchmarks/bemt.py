@@ -119,15 +119,14 @@ def main():
 
     if args.profile:
         from proprotor_jax.bemt import residual as res, root
-        from proprotor_jax.bemt.solver import _as_air
         inp = res.StationInputs(rotor=rotor, vx=V_INF * jnp.ones(20), vy=OMEGA * rotor.radii,
-                                pitch=jnp.asarray(0.0), air=_as_air(None),
+                                pitch=jnp.asarray(0.0), air=pj.Atmosphere(),
                                 mach_factor=jnp.asarray(0.0))
         cfg = res.Config()
         phi = jnp.full(20, 0.3)
         stages = [
             ("  residual, 20 stations", jax.jit(lambda i: res.evaluate(phi, i, cfg))),
-            ("  residual + dR/dphi", jax.jit(lambda i: root._value_and_slope(phi, i, cfg))),
+            ("  residual + dR/dphi", jax.jit(lambda i: root.value_and_slope(phi, i, cfg))),
             ("  polar lookup, 20 points", jax.jit(lambda i: i.rotor.section_coefficients(
                 phi, jnp.full(20, 2e5)))),
             ("  bracket (4 x 10 samples)", jax.jit(lambda i: root.bracket(i, cfg))),

@@ -143,8 +143,10 @@ def subdivide(xa, fa, xb, fb, inp: StationInputs, cfg: Config):
     return pick(x, k, xa), pick(f, k, fa), pick(x, k + 1, xb), pick(f, k + 1, fb)
 
 
-def _value_and_slope(phi, inp, cfg):
-    # stations are independent: the JVP with a unit tangent is the diagonal dR_i/dphi_i
+def value_and_slope(phi, inp: StationInputs, cfg: Config):
+    """Residual R(phi) (n,) and its diagonal derivative dR_i/dphi_i (n,) [1/rad] at ``phi`` (n,)
+    [rad], one forward-mode pass (stations are independent, so the JVP with a unit tangent is
+    the diagonal)."""
     return jax.jvp(lambda x: evaluate(x, inp, cfg), (phi,), (jnp.ones_like(phi),))
 
 
@@ -166,7 +168,7 @@ def refine(found, xa, fa, xb, fb, inp: StationInputs, cfg: Config):
 
     def step(state):
         i, x, xl, xh, dx, dxold, done = state
-        f, df = _value_and_slope(x, inp, cfg)
+        f, df = value_and_slope(x, inp, cfg)
         xl, xh = jnp.where(f < 0, x, xl), jnp.where(f < 0, xh, x)
         outside = ((x - xh) * df - f) * ((x - xl) * df - f) > 0
         slow = jnp.abs(2.0 * f) > jnp.abs(dxold * df)
@@ -229,4 +231,4 @@ def _solve_stations_jvp(cfg, primals, tangents):
     return primal_out, (dphi, jnp.zeros_like(phi), dres + slope * dphi, dout)
 
 
-__all__ = ["solve_stations", "bracket", "subdivide", "refine", "search_plan"]
+__all__ = ["solve_stations", "bracket", "subdivide", "value_and_slope", "refine", "search_plan"]
