@@ -8,11 +8,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import assert_gradient_matches, central_difference_study
 
 import proprotor_jax as pj
 from proprotor_jax import acoustics as ac
 from proprotor_jax.geometry import HUB_RADIUS, TIP_RADIUS
-from conftest import assert_gradient_matches, central_difference_study
 
 # budget: ~45 s on 2 cores (about five compiles of the rotor pipeline)
 
@@ -231,6 +231,39 @@ def test_unsteady_fourier_resampling_is_exact_for_band_limited_loads():
 
 
 
+
+def _loads_fixed_in_space(disturbance_azimuth, num_steps=40, amplitude=0.2, width=0.4):
+    """Loads of blades that pass a disturbance fixed in the rotor frame (as a wing behind the
+    rotor): blade k at sample i is at azimuth 2 pi i / steps + 2 pi k / B (the lattice's
+    convention, from +y in the sense of rotation) and its load rises by ``amplitude`` in a
+    Gaussian of ``width`` [rad] around ``disturbance_azimuth``."""
+    psi = 2 * np.pi * np.arange(num_steps)[:, None] / num_steps + 2 * np.pi * np.arange(3)[None, :] / 3
+    offset = np.angle(np.exp(1j * (psi - disturbance_azimuth)))
+    m = 1.0 + amplitude * np.exp(-((offset / width) ** 2))
+    return m[:, :, None] * np.asarray(NP)[None, None, :], m[:, :, None] * np.asarray(TP)[None, None, :]
+
+
+def _observer_at_azimuth(beta, axial=1.0, radius=2.0):
+    """Observer at azimuth beta from +y in the sense of rotation (rotation about -x: +y turns
+    toward -z)."""
+    return np.array([axial, radius * np.cos(beta), -radius * np.sin(beta)])
+
+
+def test_unsteady_loads_and_observer_rotated_together_about_the_axis():
+    # The sample -> blade azimuth mapping must follow the rotation: turning the disturbance and
+    # the observer by the same angle about the axis is a symmetry (same OASPL); turning the
+    # observer the other way is not (it would be if the mapping ran against the rotation).
+    def level(disturbance, beta):
+        npt, tpt = _loads_fixed_in_space(disturbance)
+        return float(ac.unsteady_rotor_oaspl(ROTOR, npt, tpt, OMEGA, V_INF, _observer_at_azimuth(beta)))
+
+    turn = 0.7
+    reference = level(np.pi, 0.3)
+    together = level(np.pi + turn, 0.3 + turn)
+    against = level(np.pi + turn, 0.3 - turn)
+    print(f"OASPL {reference:.4f} dB, rotated together {together:.4f}, observer against {against:.4f}")
+    assert abs(together - reference) < 0.01
+    assert abs(against - reference) > 0.3
 # --- metrics ---------------------------------------------------------------------------------
 
 def test_metrics_on_synthetic_tones():
