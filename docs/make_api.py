@@ -3,8 +3,8 @@
     python docs/make_api.py
 
 Each module's public names (its ``__all__``) with their signatures and docstrings; classes
-list their public methods and properties. The user-facing contract (what to type) is in
-../shared/docs/api.md; this file is what the code says about itself.
+list their public methods and properties: what the code says about itself (usage in
+docs/tutorial.md and docs/howto.md).
 """
 
 from __future__ import annotations
@@ -25,9 +25,12 @@ MODULES = [
     ("proprotor_jax.acoustics", None),
     ("proprotor_jax.uvlm", None),
     ("proprotor_jax.constraints", None),
+    ("proprotor_jax.performance", None),
+    ("proprotor_jax.validation", None),
     ("proprotor_jax.spline", None),
     ("proprotor_jax.settings", ["CaseSettings"]),
-    ("proprotor_jax.problem", ["DesignProblem", "analyze", "experiments_dir"]),
+    ("proprotor_jax.problem", ["DesignProblem", "analyze", "design_from_scaled", "load_initial_design",
+                               "experiments_dir"]),
     ("proprotor_jax.optimizers", None),
     ("proprotor_jax.openmdao", None),
     ("proprotor_jax.sweeps", None),

@@ -22,7 +22,7 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "verification.md"
 
-#: Validation modules, in the order of ../shared/docs/validation.md (missing ones are skipped).
+#: Validation modules, from the splines up to the design problem (missing ones are skipped).
 MODULES = {
     "tests/test_spline.py": "Splines (PCHIP, Akima) vs SciPy",
     "tests/test_constraints.py": "Curvature and KS aggregation",
@@ -95,7 +95,7 @@ def main(argv=None) -> int:
         "Every number below was printed by a test in `tests/` while it compared the code with",
         "reference data in `../shared/reference` (CCBlade.jl, AcousticAnalogies.jl, ANOPP2, vortex",
         "lattice tables, textbook values), analytic solutions or central finite differences. The",
-        "tolerances the tests assert are those of `../shared/docs/validation.md`.",
+        "tolerances are the ones each test asserts, in its source under `tests/`.",
         "",
         f"Generated {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')} on {platform.platform()} "
         f"(Python {platform.python_version()}); pytest: {tail[-1].strip('= ') if tail else 'no summary'}"

@@ -1,5 +1,5 @@
 """Plunging AR-20 wing: this package's lattice and PteraSoftware 5.1.0 side by side against
-Theodorsen (the oscillating-wing rung of docs/validation; issue #5).
+Theodorsen (the oscillating-wing check of docs/theory.md §4, "Oscillating wings").
 
 Both codes run the same case: flat rectangular wing, AR 20, 16 uniform spanwise panels
 (PteraSoftware: 8 per half of its symmetric wing) x 4 chordwise, plunge z = h0 sin(w t) with
@@ -9,6 +9,8 @@ PteraSoftware is optional (``pip install pterasoftware==5.1.0``); without it onl
 package's rows are printed.
 
     python experiments/plunge_vs_pterasoftware.py [--out FILE]
+
+The committed table is experiments/results/validation/plunge_vs_pterasoftware.txt.
 """
 
 from __future__ import annotations

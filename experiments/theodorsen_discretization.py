@@ -1,4 +1,4 @@
-"""Plunging wing vs Theodorsen: how the ring lattice converges (issue #5).
+"""Plunging wing vs Theodorsen: how the ring lattice converges (docs/theory.md §4).
 
 The 3-D lattice of this package and an independent, deliberately plain 2-D ring-vortex lattice
 (written here in NumPy, no shared code) are run on the same plunge, z = h0 sin(w t) with

@@ -5,10 +5,9 @@ Everything is SI: density in kg/m^3, speed of sound in m/s, dynamic viscosity in
 
 from __future__ import annotations
 
-
 import equinox as eqx
 
-from ._validate import check_positive_finite
+from .validation import check_positive_finite
 
 
 class Atmosphere(eqx.Module):

@@ -1,5 +1,5 @@
 """Constraint building blocks: finite-difference curvature and Kreisselmeier-Steinhauser
-aggregation (docs/physics.md §5). All functions are pure and differentiable.
+aggregation (docs/theory.md §6). All functions are pure and differentiable.
 """
 
 from __future__ import annotations
@@ -34,29 +34,30 @@ def second_derivative(values, positions):
     return jnp.concatenate([inner[:1], inner, inner[-1:]])
 
 
-def ks_max(g, rho=50.0, bound="upper"):
-    """Smooth maximum by Kreisselmeier-Steinhauser aggregation.
+def ks_max(g, rho=50.0, bound="upper", axis=None):
+    """Smooth maximum by Kreisselmeier-Steinhauser aggregation (the package's one KS).
 
-    ``bound="upper"`` (the conservative KS of docs/problem.md): max(g) <= KS <= max(g) + ln(n)/rho.
+    ``bound="upper"`` (the conservative KS of the study's statement, docs/theory.md §6): max(g) <= KS <= max(g) + ln(n)/rho.
     ``bound="lower"``: the same function shifted down by ln(n)/rho, so max(g) - ln(n)/rho <= KS
     <= max(g), exact when all n values are equal. Why the choice exists: with ``"upper"`` a curve
     whose curvature is exactly zero at k stations (a chord plateau on a bound) has KS >= ln(k)/rho
-    > 0, so "KS <= 0" forbids it and forces a microscopic dome (experiments/results/case4/attempt1_conservative_ks/STATUS.md);
+    > 0, so "KS <= 0" forbids it and forces a microscopic dome (docs/studies.md, "The concavity constraints");
     ``"lower"`` admits the plateau and errs by at most ln(n)/rho on the permissive side instead.
 
-    Uses the max-shifted form, so no overflow. ``rho`` is the aggregation parameter; it acts on
-    the values as given, so normalise ``g`` to O(1) first (the design problem does).
+    Uses the max-shifted form, so no overflow. ``rho`` is the aggregation parameter (> 0, in
+    the inverse units of ``g``); it acts on the values as given, so normalise ``g`` to O(1) first
+    (the design problem does). ``axis`` (an int or None for all entries) is the axis
+    aggregated over; n is its length. The gradient is the softmax weights.
     """
     if bound not in ("upper", "lower"):
         raise ValueError(f"bound must be 'upper' or 'lower', got {bound!r}")
     g = jnp.asarray(g)
-    gmax = jnp.max(g)
     # stop_gradient on the shift: KS is invariant to it, and its derivative would only add a
     # kink-valued term that cancels exactly
-    shift = lax.stop_gradient(gmax)
-    ks = shift + jnp.log(jnp.sum(jnp.exp(rho * (g - shift)))) / rho
+    shift = lax.stop_gradient(jnp.max(g, axis=axis, keepdims=True))
+    ks = jnp.squeeze(shift, axis) + jnp.log(jnp.sum(jnp.exp(rho * (g - shift)), axis=axis)) / rho
     if bound == "lower":
-        ks = ks - math.log(g.size) / rho
+        ks = ks - math.log(g.size if axis is None else g.shape[axis]) / rho
     return ks
 
 

@@ -1,6 +1,6 @@
 """Blade geometry: the design parameterization (PCHIP control points) and the rotor at stations.
 
-Frames and conventions (docs/physics.md §0): radii are measured from the rotation axis [m];
+Frames and conventions (docs/theory.md §1-2): radii are measured from the rotation axis [m];
 twist theta is measured from the plane of rotation to the chord line [rad], positive nose
 toward the oncoming axial flow (a propeller's usual pitch). Chord is in metres.
 
@@ -17,11 +17,11 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ._validate import as_concrete_array, is_concrete
 from .airfoil import Polar, naca0012
 from .spline import pchip
+from .validation import as_concrete_array, check_count, is_concrete
 
-# The reference study's propeller (docs/problem.md).
+# The reference study's propeller (docs/studies.md).
 TIP_RADIUS = 0.3048  # m (24 in diameter)
 HUB_RADIUS = 0.06096  # m (0.2 R_tip)
 BASELINE_CHORD = 0.0381  # m (1.5 in)
@@ -135,11 +135,7 @@ class Rotor(eqx.Module):
     num_blades: int = eqx.field(static=True)
 
     def __init__(self, radii, chord, twist, hub_radius, tip_radius, num_blades, polar=None, precone=0.0):
-        if isinstance(num_blades, bool) or not isinstance(num_blades, (int, np.integer)):
-            raise ValueError(f"num_blades must be an integer >= 1, got {num_blades!r}")
-        if num_blades < 1:
-            raise ValueError(f"num_blades must be >= 1, got {num_blades}")
-        self.num_blades = int(num_blades)
+        self.num_blades = check_count(num_blades, "num_blades")
         self.radii = jnp.asarray(radii, dtype=jnp.float64)
         self.chord = jnp.asarray(chord, dtype=jnp.float64)
         self.twist = jnp.asarray(twist, dtype=jnp.float64)
@@ -228,8 +224,7 @@ class Rotor(eqx.Module):
 
 def default_stations(num_stations: int, hub_radius=HUB_RADIUS, tip_radius=TIP_RADIUS):
     """Midpoints of ``num_stations`` equal segments between hub and tip [m]."""
-    if isinstance(num_stations, bool) or not isinstance(num_stations, (int, np.integer)) or num_stations < 3:
-        raise ValueError(f"num_stations must be an integer >= 3, got {num_stations!r}")
+    check_count(num_stations, "num_stations", 3)
     frac = (np.arange(num_stations) + 0.5) / num_stations
     return hub_radius + frac * (tip_radius - hub_radius)
 

@@ -40,6 +40,7 @@ from scipy.optimize import root
 
 from .atmosphere import Atmosphere
 from .geometry import Rotor
+from .performance import propulsive_efficiency
 
 FOUR_PI = 4.0 * np.pi
 
@@ -237,7 +238,7 @@ def solve(rotor: Rotor, v_inf: float, omega: float, air: Atmosphere | None = Non
     for it in range(1, max_wake_updates + 1):
         ax, at = influence(stations, pitch, wake)
 
-        def residual(g):
+        def residual(g, ax=ax, at=at):  # bound now: solved within this iteration
             _, _, w, _, cl, _ = sections(g, ax, at)
             return g - 0.5 * w * c * cl
 
@@ -253,7 +254,7 @@ def solve(rotor: Rotor, v_inf: float, omega: float, air: Atmosphere | None = Non
     else:
         raise RuntimeError(f"lifting line: the wake pitch did not settle in {max_wake_updates} updates")
     thrust, torque, p_ind = _loads(stations, c, omega, v_inf, air, gamma, ua, ut, cd)
-    eta = thrust * v_inf / (torque * omega) if thrust > 0 and torque > 0 else 0.0
+    eta = float(propulsive_efficiency(thrust, torque, omega, v_inf))
     return LiftingLineResult(radii, gamma, ua, ut, alpha, cl, np.asarray(cd) * np.ones_like(cl),
                              thrust, torque, p_ind, eta, it)
 

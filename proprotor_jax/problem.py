@@ -7,7 +7,7 @@ Data flow (one jit-compiled function, exact reverse-mode derivatives):
       --curvature + KS--> concavity measures
 
 Design vector and scaling. x = (rpm, chord_cp[0..5], twist_cp[0..5]) mapped affinely onto
-[0, 1] by the bounds of docs/problem.md: x_i = (p_i - lower_i) / (upper_i - lower_i), with rpm
+[0, 1] by the bounds of the study (docs/theory.md §6): x_i = (p_i - lower_i) / (upper_i - lower_i), with rpm
 in 3000..9000, chord in 1..5 in and twist in 5..85 deg. Every variable is then O(1) and the box
 is [0, 1]^13, so optimizer tolerances mean the same thing for every variable.
 
@@ -31,7 +31,7 @@ aggregate, one per interior station: chord_concavity[i] = c''(r_i) R_tip^2 / c_r
 twist_concavity[i] = -theta''(r_i) R_tip^2 <= 0, i = 1 .. n - 2. Why: a KS with rho = 100 on
 curvatures that change by O(100) per unit design step is smooth only over ~1e-4 in x; where the
 extreme station switches, SLSQP's linearization of the one aggregate fails and it cycles
-(experiments/results/case4/STATUS.md). Each station's curvature is a smooth function of the
+(docs/studies.md, "The concavity constraints"). Each station's curvature is a smooth function of the
 control points, and the QP sees all of them.
 
 Curvatures are normalized to O(1) before KS so that ``ks_rho`` (default 100) sets the
@@ -66,6 +66,7 @@ from .geometry import (
     rotor_from_design,
     rpm_to_omega,
 )
+from .performance import propulsive_efficiency
 from .settings import CaseSettings
 
 try:  # the acoustic model is optional at import time (cases without noise still run)
@@ -203,10 +204,7 @@ def derived_outputs(design: Design, settings: CaseSettings, thrust, torque, oasp
     :func:`analyze`."""
     rotor = rotor_from_design(design, num_stations=settings.num_stations, polar=naca0012())
     power = torque * design.omega
-    # eta = T V / P, defined as 0 for T <= 0 (docs/physics.md §0); the double where keeps the
-    # unused branch's gradient finite
-    positive = (thrust > 0) & (power > 0)
-    efficiency = jnp.where(positive, thrust * settings.v_inf / jnp.where(positive, power, 1.0), 0.0)
+    efficiency = propulsive_efficiency(thrust, torque, design.omega, settings.v_inf)
     chord_curv = second_derivative(rotor.chord, rotor.radii) * TIP_RADIUS**2 / BASELINE_CHORD
     twist_curv = second_derivative(rotor.twist, rotor.radii) * TIP_RADIUS**2
     # "conservative": the aggregate never understates a violation (chord KS_max above the max,

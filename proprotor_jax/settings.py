@@ -18,10 +18,11 @@ import tomllib
 import numpy as np
 
 from .geometry import BASELINE_RPM
+from .validation import check_count
 
 INCH = 0.0254
 
-#: Study microphone, rotor frame, metres (docs/problem.md): (14.2572, 7.4590, 8.8894) R_tip.
+#: Study microphone, rotor frame, metres (docs/theory.md §1): (14.2572, 7.4590, 8.8894) R_tip.
 STUDY_MICROPHONE = (4.3456, 2.2735, 2.7095)
 
 #: Noise metrics of the acoustic constraint (see CaseSettings.noise_metric).
@@ -58,14 +59,14 @@ class CaseSettings:
     oaspl_reduction_db: float = 4.0  # OASPL <= initial OASPL - this
     ks_rho: float = 100.0  # KS parameter acting on normalized curvatures (see problem.py)
     # which side of the true extreme curvature the KS aggregate lies on: "conservative"
-    # (docs/problem.md; KS >= max, so exact plateaus are infeasible by up to ln(k)/rho) or
+    # (the study's; KS >= max, so exact plateaus are infeasible by up to ln(k)/rho) or
     # "permissive" (shifted by ln(n)/rho; exact on plateaus, may admit curvature up to
-    # ln(n)/rho of the wrong sign). See constraints.ks_max and experiments/results/case4/attempt1_conservative_ks/STATUS.md.
+    # ln(n)/rho of the wrong sign). See constraints.ks_max and docs/studies.md.
     ks_side: str = "conservative"
-    # how the concavity constraints enter: "ks" (docs/problem.md: one KS aggregate per curve)
+    # how the concavity constraints enter: "ks" (the study's: one KS aggregate per curve)
     # or "stations" (the unaggregated constraint: c'' <= 0 and theta'' >= 0 at each interior
     # station, 2 x (num_stations - 2) rows). SLSQP linearizes a sharp KS badly where the
-    # extreme station switches; see problem.py and experiments/results/case4/STATUS.md.
+    # extreme station switches; see problem.py and docs/studies.md.
     concavity_form: str = "ks"
     # acoustics
     observer: tuple = STUDY_MICROPHONE  # m, rotor frame, position at t = 0
@@ -170,9 +171,7 @@ class CaseSettings:
         if self.broadband_tip not in ("round", "flat", "none"):
             raise ValueError(f"broadband_tip must be 'round', 'flat' or 'none', "
                              f"got {self.broadband_tip!r}")
-        n = self.broadband_azimuths
-        if isinstance(n, bool) or not isinstance(n, int) or n < 4:
-            raise ValueError(f"broadband_azimuths must be an integer >= 4, got {n!r}")
+        check_count(self.broadband_azimuths, "broadband_azimuths", 4)
         w = self.broadband_transition_width_deg
         if not (isinstance(w, (int, float)) and not isinstance(w, bool)
                 and math.isfinite(w) and w >= 0):

@@ -7,7 +7,7 @@ the query points, and extrapolate with the end polynomials as SciPy does.
 Shapes: knots ``x`` (n,) strictly increasing, values ``y`` (n, ...) with the interpolation
 axis first, queries ``xq`` of any shape; the result has shape ``xq.shape + y.shape[1:]``.
 
-Pitfalls (docs/physics.md §1): PCHIP's limiter sets a slope to zero where neighbouring secant
+Pitfalls (docs/theory.md §3): PCHIP's limiter sets a slope to zero where neighbouring secant
 slopes change sign, and Akima's weights use absolute values: both have kinks at ties, where
 derivatives are one-sided but finite. Division guards use the double-``where`` pattern so that
 unused branches cannot put NaN into gradients.

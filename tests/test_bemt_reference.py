@@ -207,7 +207,7 @@ def test_skin_friction_unit():
 
 
 def test_mach_correction_raises_thrust():
-    """Prandtl-Glauert on the study's propeller raises thrust (physics.md: about +8 %).
+    """Prandtl-Glauert on the study's propeller raises thrust (about +8 %).
     (The correction is a value in the compiled solver: both calls share one compile.)"""
     rotor = pj.rotor_from_design(pj.baseline_design())
     base = bemt.solve(rotor, 37.432, 733.04)

@@ -1,11 +1,11 @@
-"""KS aggregation bounds and curvature finite differences (docs/physics.md §5)."""
+"""KS aggregation bounds and curvature finite differences (docs/theory.md §6)."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
 from conftest import assert_gradient_matches, central_difference_study
+
 from proprotor_jax.constraints import ks_max, ks_min, second_derivative
 
 RNG = np.random.default_rng(7)
@@ -39,6 +39,37 @@ def test_ks_permissive_side_bounds_and_exact_on_equal_values(rho):
         assert float(ks_min(flat, rho, bound="upper")) == pytest.approx(value, abs=1e-12)
         # the conservative side is off by exactly ln(n)/rho there
         assert float(ks_max(flat, rho)) == pytest.approx(value + np.log(20) / rho, abs=1e-12)
+
+
+@pytest.mark.parametrize("axis", [0, 1, -1])
+def test_ks_along_an_axis(axis):
+    """KS over one axis: each slice against log(sum(exp(rho g)))/rho written out in NumPy (the
+    plain, unshifted definition, fine at these magnitudes); ln(n) of the lower side is the
+    length of that axis, not the size of the array."""
+    rho = 7.0
+    g = RNG.normal(size=(5, 9))
+    n = g.shape[axis]
+    plain = np.log(np.sum(np.exp(rho * g), axis=axis)) / rho
+    np.testing.assert_allclose(np.asarray(ks_max(g, rho, axis=axis)), plain, rtol=1e-13)
+    np.testing.assert_allclose(np.asarray(ks_max(g, rho, bound="lower", axis=axis)),
+                               plain - np.log(n) / rho, rtol=1e-13, atol=1e-14)
+    flat = np.full((5, 9), 2.0)
+    np.testing.assert_allclose(np.asarray(ks_max(flat, rho, bound="lower", axis=axis)), 2.0,
+                               rtol=1e-14)
+
+
+def test_acoustic_grid_start_is_the_same_ks():
+    """The observer grid starts at the package's one KS of the first reception times."""
+    from proprotor_jax.acoustics.combine import common_observer_times
+
+    t_first = RNG.uniform(0.01, 0.02, 12)
+    period, hardness_times_period = 0.004, 30.0
+    rho = hardness_times_period / period
+    start = float(common_observer_times(t_first, period, 8, hardness_times_period)[0])
+    shift = np.max(t_first)
+    assert start == pytest.approx(shift + np.log(np.sum(np.exp(rho * (t_first - shift)))) / rho,
+                                  rel=1e-14)
+    assert np.max(t_first) <= start <= np.max(t_first) + np.log(12) / rho
 
 
 def test_ks_rejects_unknown_bound():

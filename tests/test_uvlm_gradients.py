@@ -21,7 +21,7 @@ CHORD = np.asarray(BASE.chord_cp) * np.array([0.8, 0.95, 1.05, 1.1, 1.0, 0.85])
 
 
 def _case6_wing(num_span=6, num_chord=2):
-    """The study's case-6 wing (problem.md: span 2 R, chord 0.919 R, 5 deg, on the -y side),
+    """The study's case-6 wing (docs/theory.md §1: span 2 R, chord 0.919 R, 5 deg, on the -y side),
     coarsely paneled."""
     rt = float(BASE.cp_radii[-1])
     return pj.uvlm.Wing.rectangle(span=2 * rt, chord=0.919 * rt, incidence=np.deg2rad(5.0),

@@ -3,7 +3,7 @@
 Modules: ``sources`` (kinematics, blade frame -> fluid-at-rest frame), ``advanced_time``
 (observers, closed-form reception time), ``f1a`` (kernels), ``combine`` (common observer grid),
 ``metrics`` (OASPL, spectra, harmonics, A-weighting, 1/3 octaves), ``rotor`` (the rotor-level
-entry points in the problem's frame). See docs/physics.md §3.
+entry points in the problem's frame). See docs/theory.md §5.
 
 Broadband airfoil self-noise (Brooks-Pope-Marcolini, NASA RP-1218): ``broadband`` (the
 section model, :func:`bpm_spectrum`) over ``bpm_boundary_layer``, ``bpm_shapes`` and
@@ -23,7 +23,7 @@ from . import (
 )
 from .advanced_time import ConstantVelocityObserver, StationaryObserver, doppler_factor
 from .broadband import BPMOptions, BPMSpectrum, TipVortex, bpm_spectrum
-from .combine import combine, common_observer_times, interpolate_sources, ks_max, window_margin
+from .combine import combine, common_observer_times, interpolate_sources, window_margin
 from .f1a import f1a, f1a_kernel
 from .metrics import (
     P_REF,
@@ -107,7 +107,6 @@ __all__ = [
     "harmonic_spl",
     "hemisphere_observers",
     "interpolate_sources",
-    "ks_max",
     "lattice_sections",
     "lattice_total_noise",
     "mean_square",

@@ -1,7 +1,7 @@
 """Observers and the advanced (reception) time of compact sources.
 
 All positions are in the fluid-at-rest ("global") frame [m], times in seconds, speeds in m/s
-(docs/physics.md §3). Instead of solving the retarded-time equation for each observer time, the
+(docs/theory.md §1 and §5). Instead of solving the retarded-time equation for each observer time, the
 source-time formulation fixes the emission time ``tau`` of every source element and computes
 in closed form the time ``t`` at which its signal reaches the observer:
 

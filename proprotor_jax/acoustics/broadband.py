@@ -32,8 +32,8 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._validate import as_concrete_array, check_finite, check_positive_finite
 from ..atmosphere import Atmosphere
+from ..validation import as_concrete_array, check_finite, check_positive_finite
 from .bpm_boundary_layer import boundary_layer
 from .bpm_mechanisms import bluntness, lbl_vs, tbl_te, tip_vortex
 from .bpm_shapes import directivity_high, directivity_low
@@ -400,7 +400,8 @@ def bpm_spectrum(
     options = BPMOptions() if options is None else options
     if not isinstance(options, BPMOptions):
         raise ValueError(f"options must be a BPMOptions, got {type(options)}")  # noqa: TRY004
-    as_f = lambda v: jnp.asarray(v, dtype=jnp.float64)
+    def as_f(v):
+        return jnp.asarray(v, dtype=jnp.float64)
     if mach is None:
         mach = as_f(speed) / air.speed_of_sound
         check_mach(mach, "mach (speed / air.speed_of_sound)")

@@ -4,7 +4,7 @@ Each compact source element has its own non-uniform reception-time grid. The com
 ``[t_start, t_start + period)`` starts at a smooth (KS) maximum of the sources' first reception
 times, so it is differentiable and lies inside every source's window from the start; the end of
 the window must not pass any source's last reception time. That is checked and returned as a
-margin (>= 0 means no extrapolation) instead of silently extrapolating (docs/physics.md §3).
+margin (>= 0 means no extrapolation) instead of silently extrapolating (docs/theory.md §5).
 
 Interpolation is Akima (SciPy/FLOWMath-exact, the AcousticAnalogies.jl default) or linear.
 Thickness and loading are interpolated and summed separately.
@@ -14,18 +14,9 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from jax.scipy.special import logsumexp
 
+from ..constraints import ks_max
 from ..spline import akima_slopes, hermite_coefficients
-
-
-def ks_max(x, hardness, axis=None):
-    """Kreisselmeier-Steinhauser smooth maximum, max(x) <= KS <= max(x) + ln(n)/hardness.
-
-    ``KS = log(sum(exp(hardness x)))/hardness`` evaluated stably (max-shifted); the gradient is
-    the softmax weights, smooth where the hard max has kinks.
-    """
-    return logsumexp(hardness * jnp.asarray(x), axis=axis) / hardness
 
 
 def common_observer_times(t_first, period, num_times: int, hardness_times_period=30.0):
@@ -37,7 +28,7 @@ def common_observer_times(t_first, period, num_times: int, hardness_times_period
         num_times: n (static).
         hardness_times_period: KS hardness in units of 1/period (30, as AcousticAnalogies.jl).
     """
-    t_start = ks_max(t_first, hardness_times_period / period)
+    t_start = ks_max(t_first, hardness_times_period / period)  # max <= KS <= max + ln(M)/hardness
     return t_start + jnp.arange(num_times) * (period / num_times)
 
 
@@ -113,4 +104,4 @@ def combine(t_src, p_thickness, p_loading, period, num_times: int, method="akima
     return t_common, out[:, 0], out[:, 1], window_margin(ts, t_common)
 
 
-__all__ = ["ks_max", "common_observer_times", "interpolate_sources", "window_margin", "combine"]
+__all__ = ["common_observer_times", "interpolate_sources", "window_margin", "combine"]

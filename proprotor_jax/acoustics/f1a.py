@@ -1,4 +1,4 @@
-"""Compact Farassat 1A kernels (Lopes' compact form), docs/physics.md §3.
+"""Compact Farassat 1A kernels (Lopes' compact form), docs/theory.md §5.
 
 For each source element (emission time tau, position y and its tau-derivatives, load on the
 fluid f and f', span dr, area Lambda) and its reception time t, the observer is frozen at
@@ -40,7 +40,7 @@ def f1a_kernel(y0, y1, y2, y3, f0, f1, dr, area, x, rho0, c0):
     rv = x - y0
     r = jnp.sqrt(_dot(rv, rv))
     rhat = rv / r[..., None]
-    rv1, rv2, rv3 = -y1, -y2, -y3
+    rv1, rv2 = -y1, -y2
     r1 = _dot(rhat, rv1)
     r2 = (_dot(rv1, rv1) + _dot(rv, rv2) - r1 * r1) / r
     rhat1 = rv1 / r[..., None] - (r1 / r**2)[..., None] * rv

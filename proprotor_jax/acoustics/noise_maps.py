@@ -18,7 +18,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._validate import check_positive_finite
+from ..validation import check_positive_finite
 from .rotor_broadband import RotorBroadbandOptions
 from .total_noise import bemt_total_noise
 
@@ -120,7 +120,8 @@ def noise_map(
         **tonal_options,
     )
     comp = tot.components()
-    r = lambda a: a.reshape(shape)
+    def r(a):
+        return a.reshape(shape)
     return NoiseMap(
         observers,
         r(comp["total"][0]),

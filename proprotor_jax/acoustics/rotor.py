@@ -1,6 +1,6 @@
 """Tonal noise of a rotor in the problem's frame: steady and unsteady blade loads.
 
-Frame (docs/problem.md, physics.md §0): the rotor frame has x along the rotation axis, the free
+Frame (docs/theory.md §1): the rotor frame has x along the rotation axis, the free
 stream flows toward +x (the rotor flies toward -x at ``v_inf``), the rotor turns about -x and
 blade 1 starts along +y at t = 0. Blade k (0-based) starts at azimuth ``2 pi k / B`` measured
 from +y in the sense of rotation (override with ``blade_azimuths``). The fluid-at-rest frame
@@ -33,14 +33,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._validate import as_concrete_array
 from ..atmosphere import Atmosphere
 from ..geometry import NACA0012_AREA_PER_CHORD2, Rotor
+from ..validation import as_concrete_array, check_count
 from .advanced_time import ConstantVelocityObserver
 from .combine import combine
 from .f1a import f1a
 from .metrics import oaspl
-from .sources import fluid_loads_from_blade_loads, fourier_weights, periodic_akima, rotor_source_elements
+from .sources import (
+    fluid_loads_from_blade_loads,
+    fourier_weights,
+    periodic_akima,
+    rotor_source_elements,
+)
 
 SENSE = -1  # the problem's rotor turns about -x
 THRUST_DIRECTION_X = -1.0  # and flies (thrusts) toward -x
@@ -94,8 +99,7 @@ def _scalar(value, name, positive=False):
 def _check_static(num_src_times, src_revolutions, num_obs_times, obs_revolutions, interpolation,
                   ks_hardness):
     for name, v, lo in (("num_src_times", num_src_times, 4), ("num_obs_times", num_obs_times, 2)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+        check_count(v, name, lo)
     for name, v in (("src_revolutions", src_revolutions), ("obs_revolutions", obs_revolutions),
                     ("ks_hardness", ks_hardness)):
         if not (isinstance(v, (int, float, np.floating)) and np.isfinite(v) and v > 0):

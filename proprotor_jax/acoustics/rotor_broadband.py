@@ -39,8 +39,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._validate import as_concrete_array, check_finite, check_positive_finite
 from ..atmosphere import Atmosphere
+from ..validation import as_concrete_array, check_count, check_finite, check_positive_finite
 from .advanced_time import ConstantVelocityObserver, doppler_factor
 from .broadband import (
     DEFAULT_OPTIONS,
@@ -108,9 +108,7 @@ class RotorBroadbandOptions(eqx.Module):
     )
 
     def __check_init__(self):
-        n = self.num_azimuths
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 4:
-            raise ValueError(f"num_azimuths must be an integer >= 4, got {n!r}")
+        check_count(self.num_azimuths, "num_azimuths", 4)
         if not isinstance(self.tripped, (bool, np.bool_)):
             raise ValueError(f"tripped must be a bool, got {self.tripped!r}")  # noqa: TRY004
         if self.tip is not None and not isinstance(self.tip, TipVortex):
@@ -194,7 +192,8 @@ def source_kinematics(radii, inflow_angle, omega, v_inf, tau, azimuths):
     x_e = jnp.sin(pin) * e_x - jnp.cos(pin) * e_m
     y_e = jnp.broadcast_to(e_r, shape + (3,))
     z_e = jnp.cross(x_e, y_e)
-    bc = lambda a: jnp.broadcast_to(a, shape + (3,))
+    def bc(a):
+        return jnp.broadcast_to(a, shape + (3,))
     return bc(y), bc(v), bc(x_e), y_e, bc(z_e)
 
 
@@ -303,12 +302,7 @@ def _check_sections(sections, num_azimuths, num_blades):
 
 
 def _check_operating_point(sections, omega, v_inf, num_blades, observers, moves, air):
-    if (
-        isinstance(num_blades, bool)
-        or not isinstance(num_blades, (int, np.integer))
-        or num_blades < 1
-    ):
-        raise ValueError(f"num_blades must be an integer >= 1, got {num_blades!r}")
+    check_count(num_blades, "num_blades")
     if not isinstance(air, Atmosphere):
         raise ValueError(f"air must be a proprotor_jax.Atmosphere, got {type(air)}")  # noqa: TRY004
     check_positive_finite(omega, "omega")
@@ -384,7 +378,8 @@ def rotor_broadband_noise(
     _check_operating_point(
         sections, omega, v_inf, num_blades, observers, bool(observer_moves_with_rotor), air
     )
-    as_f = lambda a: jnp.asarray(a, dtype=jnp.float64)
+    def as_f(a):
+        return jnp.asarray(a, dtype=jnp.float64)
     sections = jax.tree_util.tree_map(as_f, sections)
     azimuths = as_f(2.0 * np.pi * np.arange(num_blades) / num_blades)
     return _rotor_broadband(

@@ -1,6 +1,6 @@
 """Compact source elements and rotor kinematics (blade frame -> fluid-at-rest frame).
 
-Rotor ("blade") frame, as docs/physics.md §0: x is the rotation axis; a blade element of
+Rotor ("blade") frame, as docs/theory.md §1: x is the rotation axis; a blade element of
 station radius r at rotation angle phi (right-handed about +x, phi = 0 along +y) sits at
 ``r e_r`` with ``e_r = (0, cos phi, sin phi)``, ``e_phi = (0, -sin phi, cos phi)``.
 The rotor turns with rotation sense ``sense`` (+1: right-handed about +x, -1: about -x, the

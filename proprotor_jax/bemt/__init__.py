@@ -3,7 +3,7 @@
 Public entry points: :func:`solve` (uniform axial inflow), :func:`solve_inflow` (any per-station
 inflow, e.g. :func:`windturbine_inflow`), :class:`BEMTSolution`, :func:`integrate_loads`,
 :func:`windturbine_coefficients`, and the corrections (:class:`SkinFriction`,
-:func:`prandtl_glauert`). Theory and conventions: docs/physics.md §0 and §2 and the module
+:func:`prandtl_glauert`). Theory and conventions: docs/theory.md §1, §2 and §4 and the module
 docstrings of ``residual`` (equations), ``root`` (bracketing, refinement, implicit
 derivatives) and ``solver`` (integration, coefficients).
 """

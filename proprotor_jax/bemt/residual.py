@@ -2,7 +2,7 @@
 
 Formulation: CCBlade.jl v1.0 (Ning 2014, "A simple solution method for the blade element
 momentum equations with guaranteed convergence", plus the v1.0 changes), written in the
-propeller convention of docs/physics.md §2. Per station, with Vx (axial, toward the rotor) and
+propeller convention of docs/theory.md §2. Per station, with Vx (axial, toward the rotor) and
 Vy (in plane) the uninduced inflow components [m/s]:
 
     sigma' = B c / (2 pi r),  alpha = theta - phi,

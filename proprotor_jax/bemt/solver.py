@@ -9,7 +9,7 @@ Integration of the loads (``quadrature``):
   midway between stations, first = R_hub, last = R_tip), the elements the acoustics uses:
   T = B sum Np_i cos(precone) dr_i, Q = B sum Tp_i r_i cos(precone) dr_i.
 
-Non-dimensional coefficients (docs/physics.md §0) use D = 2 R_tip cos(precone),
+Non-dimensional coefficients (docs/theory.md §2) use D = 2 R_tip cos(precone),
 n = Omega / (2 pi): CT = T/(rho n^2 D^4), CQ = Q/(rho n^2 D^5), CP = 2 pi CQ, J = V/(n D).
 """
 
@@ -19,9 +19,10 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._validate import as_concrete_array
 from ..atmosphere import Atmosphere
 from ..geometry import Rotor
+from ..performance import propulsive_efficiency
+from ..validation import as_concrete_array, check_count
 from . import corrections
 from .residual import Config, StationInputs, uninduced_speed
 from .root import solve_stations
@@ -150,11 +151,9 @@ def _solve_core(cfg: Config, quadrature: str, inp: StationInputs, omega, v_inf):
     res = jnp.where(still, 0.0, res)
     rotor = inp.rotor
     thrust, torque = integrate_loads(rotor, out["Np"], out["Tp"], quadrature)
-    power = torque * omega
-    ok = (thrust > 0) & (power > 0)
-    efficiency = jnp.where(ok, thrust * v_inf / jnp.where(ok, power, 1.0), 0.0)
     return BEMTSolution(
-        thrust=thrust, torque=torque, power=power, efficiency=efficiency,
+        thrust=thrust, torque=torque, power=torque * omega,
+        efficiency=propulsive_efficiency(thrust, torque, omega, v_inf),
         residual=res, converged=converged, v_inf=v_inf, omega=omega,
         density=inp.air.density, diameter=2.0 * rotor.tip_radius * jnp.cos(rotor.precone),
         **out,
@@ -177,12 +176,6 @@ def _check_scalar(value, name, positive=False):
         raise ValueError(f"{name} must be > 0, got {float(arr)}")
 
 
-def _check_int(value, name, minimum):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 ROOT_FINDERS = ("auto", "native", "jax")
 
 
@@ -203,8 +196,8 @@ def _config(turbine, tip_loss, mach_correction, reynolds_correction, bracket_poi
         turbine=bool(turbine),
         tip=corrections.tip_loss_mode(tip_loss),
         reynolds=corrections.check_reynolds_correction(reynolds_correction),
-        bracket_points=_check_int(bracket_points, "bracket_points", 2),
-        iterations=_check_int(iterations, "iterations", 1),
+        bracket_points=check_count(bracket_points, "bracket_points", 2),
+        iterations=check_count(iterations, "iterations", 1),
     )
 
 

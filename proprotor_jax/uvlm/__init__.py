@@ -3,10 +3,11 @@
 Public entry points: :func:`simulate` (the time-marching run, jit-able and reverse
 differentiable), :class:`Wing`, :class:`Corrections`, :func:`steady_wing` (steady lattice for
 validation), and :mod:`.vtk` (ParaView export, kept apart from the physics). Frames and
-signs: docs/physics.md §0; the lattice conventions are in :mod:`.lattice`.
+signs: docs/theory.md §1-2; the lattice conventions are in :mod:`.lattice`.
 """
 
-from . import lattice, native
+from . import lattice as lattice  # submodules re-exported: pj.uvlm.lattice, pj.uvlm.native
+from . import native as native
 from .corrections import Corrections
 from .lattice import Wing
 from .simulate import UVLMResult, simulate, steady_wing

@@ -7,7 +7,7 @@ The reference study (VSPAERO) relied on three corrections; here they are, in thi
 
 1. Prandtl-Glauert (``prandtl_glauert``): F_inv /= sqrt(1 - M^2), with M the *uninduced* local
    Mach number of the strip, |V x_hat - v_body| / c0 taken normal to the span (the
-   rotor-appropriate choice of docs/physics.md §4: VSPAERO scales the kernel with the
+   rotor-appropriate choice: VSPAERO scales the kernel with the
    free-stream Mach, which leaves a rotor's tip almost uncorrected). Only the strip forces
    are scaled; the circulation and wake are left incompressible.
 2. Stall limiter (``stall``): with the section lift coefficient cl = 2 Gamma / (W c) / beta

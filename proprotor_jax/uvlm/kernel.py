@@ -18,7 +18,7 @@ Cost: all (target, segment) pairs. Two implementations of the same formula:
   run in an order fixed by the shapes, so results are bitwise the same from run to run and
   for any thread count (tests/test_reproducible.py);
 - pure JAX (fallback, other platforms, ``backend="jax"``): broadcasting every pair at once is
-  memory-bound on CPU (docs/physics.md §4), so targets are processed in blocks with
+  memory-bound on CPU (docs/theory.md §4), so targets are processed in blocks with
   ``lax.map``; reverse mode is a hand-written, equally blocked VJP (``jax.custom_vjp``) whose
   only residuals are the inputs. XLA's CPU code for it costs 8-15 forward passes (measured).
 

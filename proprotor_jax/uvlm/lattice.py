@@ -1,6 +1,6 @@
 """Vortex-ring lattices: rotor blades from a :class:`proprotor_jax.Rotor` and wings from sections.
 
-Frames (docs/physics.md §0): the rotor frame has x along the rotation axis, the free stream
+Frames (docs/theory.md §1): the rotor frame has x along the rotation axis, the free stream
 toward +x, rotation about -x, blade 1 along +y at t = 0. Blade k (0-based) sits at azimuth
 psi_k = Omega t + 2 pi k / B measured in the sense of rotation from +y: its points are
 R(psi_k) p with R(psi) the right-handed rotation by psi about -x (so +y turns toward -z).
@@ -33,8 +33,8 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._validate import as_concrete_array
 from ..airfoil import Polar, naca0012
+from ..validation import as_concrete_array, check_count
 
 
 class SurfaceGeometry(NamedTuple):
@@ -169,8 +169,7 @@ def rotor_strips(rotor, num_strips: int | None = None, spacing: str = "stations"
                            rotor.segment_lengths(), jnp.eye(n_st), tuple(range(n_st)))
     if spacing not in ("cosine", "tip_cosine"):
         raise ValueError(f"spacing must be 'stations', 'cosine' or 'tip_cosine', got {spacing!r}")
-    if isinstance(num_strips, bool) or not isinstance(num_strips, (int, np.integer)) or num_strips < 2:
-        raise ValueError(f"num_strips must be an integer >= 2, got {num_strips!r}")
+    check_count(num_strips, "num_strips", 2)
     hub, tip = rotor.hub_radius, rotor.tip_radius
     t = np.linspace(0.0, 1.0, num_strips + 1)
     t_mid = 0.5 * (t[1:] + t[:-1])
@@ -362,8 +361,7 @@ class Wing(eqx.Module):
     def __init__(self, leading_edges, chords, incidences, num_span=16, num_chord=4,
                  spacing="uniform", polar=None, span_collocation="mapped", symmetric=False):
         for name, v in (("num_span", num_span), ("num_chord", num_chord)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+            check_count(v, name)
         if spacing not in ("uniform", "cosine"):
             raise ValueError(f"spacing must be 'uniform' or 'cosine', got {spacing!r}")
         if span_collocation not in ("mapped", "midpoint"):

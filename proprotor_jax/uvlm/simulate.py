@@ -31,14 +31,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._validate import as_concrete_array, is_concrete
-from ..atmosphere import Atmosphere
 from ..airfoil import Polar
+from ..atmosphere import Atmosphere
 from ..geometry import Rotor
+from ..performance import propulsive_efficiency
+from ..validation import as_concrete_array, check_count, is_concrete
 from .corrections import Corrections
 from .kernel import induced_velocity, resolve_backend, ring_influence
 from .lattice import (
-    SurfaceGeometry,
     Wing,
     blade_panel_nodes,
     blade_points,
@@ -46,11 +46,11 @@ from .lattice import (
     camber_at_edges,
     camber_function,
     ring_corners,
-    rotor_strips,
-    thin_airfoil_zero_lift_angle,
     rotation_about_minus_x,
     rotor_body_velocity,
+    rotor_strips,
     surface_from_panel_nodes,
+    thin_airfoil_zero_lift_angle,
 )
 from .step import RotorGroup, StepContext, WingGroup, influence_matrix, make_step
 from .wake import (
@@ -132,10 +132,10 @@ class UVLMResult(eqx.Module):
 
     @property
     def efficiency_last_revolution(self):
-        """eta = T V / (Q Omega) from the last-revolution means (0 for T <= 0)."""
-        t, q = self.mean_thrust_last_revolution, self.mean_torque_last_revolution
-        eta = t * self.v_inf / (q * self.omega)
-        return jnp.where(t > 0, eta, 0.0)
+        """eta = T V / (Q Omega) from the last-revolution means (0 for T <= 0 or Q Omega <= 0;
+        :func:`proprotor_jax.performance.propulsive_efficiency`)."""
+        return propulsive_efficiency(self.mean_thrust_last_revolution,
+                                     self.mean_torque_last_revolution, self.omega, self.v_inf)
 
     def last_revolution_loads(self):
         """(Np, Tp), each (steps_per_revolution, B, n): the periodic part for the acoustics."""
@@ -168,12 +168,6 @@ class UVLMResult(eqx.Module):
 
 
 # ---- input checks (before any tracing) ---------------------------------------------------
-def _check_count(value, name, minimum=1):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def _check_scalar(value, name, lo=None, lo_open=True, hi=None):
     arr = as_concrete_array(value, name)
     if arr is None:
@@ -343,7 +337,7 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         bound_core_fraction: see ``bound_core_radius`` (default 0.01).
         core_scale: multiplies every core radius, bound and wake, including the core growth
             (1; the core-convergence study divides the cores by 3).
-        squire: Squire's parameter a1 in rc^2 = rc0^2 + 4 * 1.25643 (nu + a1 |Gamma|) age.
+        squire: Squire's parameter a1 in rc^2 = rc0^2 + 4 * wake.LAMB_OSEEN (nu + a1 |Gamma|) age.
         trailing_edge_offset: the last ring's aft segment lies this fraction of the step's
             travel behind the trailing edge (0.25 as PteraSoftware; K&P use 0.2-0.3).
         symmetry: use the B-fold symmetry of an isolated rotor (default: when there is no wing).
@@ -389,8 +383,8 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
     corrections = Corrections() if corrections is None else corrections
     if not isinstance(corrections, Corrections):
         raise ValueError(f"corrections must be a proprotor_jax.uvlm.Corrections, got {type(corrections)}")
-    num_chord = _check_count(num_chord, "num_chord")
-    block = _check_count(block, "block")
+    num_chord = check_count(num_chord, "num_chord")
+    block = check_count(block, "block")
     if wake_velocity not in ("full", "axial"):
         raise ValueError(f"wake_velocity must be 'full' or 'axial', got {wake_velocity!r}")
     _check_scalar(squire, "squire", lo=0.0, lo_open=False, hi=1.0)
@@ -405,7 +399,7 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
             and np.isfinite(initial_wake_revolutions) and initial_wake_revolutions >= 0):
         raise ValueError(f"initial_wake_revolutions must be a finite number >= 0, got {initial_wake_revolutions!r}")
     if max_wake_rows is not None:
-        max_wake_rows = _check_count(max_wake_rows, "max_wake_rows")
+        max_wake_rows = check_count(max_wake_rows, "max_wake_rows")
     if plunge is not None:
         if wing is None:
             raise ValueError("plunge: needs a wing")
@@ -418,8 +412,8 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
             raise ValueError("omega: a rotor run needs the rotation rate [rad/s]")
         _check_scalar(omega, "omega", lo=0.0)
         _check_scalar(v_inf, "v_inf", lo=0.0, lo_open=False)
-        num_revolutions = _check_count(num_revolutions, "num_revolutions")
-        steps_per_revolution = _check_count(steps_per_revolution, "steps_per_revolution", 3)
+        num_revolutions = check_count(num_revolutions, "num_revolutions")
+        steps_per_revolution = check_count(steps_per_revolution, "steps_per_revolution", 3)
         if num_steps is not None or dt is not None:
             raise ValueError("num_steps, dt: for a rotor run give num_revolutions and steps_per_revolution")
         p = as_concrete_array(rotor.precone, "precone")
@@ -446,7 +440,7 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
         _check_scalar(v_inf, "v_inf", lo=0.0)
         if num_steps is None or dt is None:
             raise ValueError("num_steps, dt: a wing-alone run needs both")
-        num_steps = _check_count(num_steps, "num_steps")
+        num_steps = check_count(num_steps, "num_steps")
         _check_scalar(dt, "dt", lo=0.0)
         steps_per_revolution = 0
         symmetric = False
@@ -461,7 +455,7 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
     if span_spacing not in ("stations", "cosine", "tip_cosine"):
         raise ValueError(f"span_spacing must be 'stations', 'cosine' or 'tip_cosine', got {span_spacing!r}")
     if span_strips is not None:
-        span_strips = _check_count(span_strips, "span_strips", 2)
+        span_strips = check_count(span_strips, "span_strips", 2)
     if camber is not None:
         if rotor is None:
             raise ValueError("camber: needs a rotor")
@@ -474,13 +468,13 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
     if initial_wake not in ("helix", "none"):
         raise ValueError(f"initial_wake must be 'helix' or 'none', got {initial_wake!r}")
     for s in snapshot_steps:
-        _check_count(s, "snapshot_steps entry", 0)
+        check_count(s, "snapshot_steps entry", 0)
     if wake_chunks is None:
         # the native kernel skips the empty slots of the preallocated wake at run time, so one
         # capacity (one compiled step) costs no extra pairs; the JAX kernel pays for every slot
         wake_chunks = 1 if resolve_backend(None) == "native" else min(3, num_steps)
     else:
-        wake_chunks = _check_count(wake_chunks, "wake_chunks")
+        wake_chunks = check_count(wake_chunks, "wake_chunks")
     wake_chunks = min(wake_chunks, num_steps)
 
     def dynamic(v):
@@ -611,7 +605,7 @@ def _run(rotor, wing, air, corrections, camber, numbers, config: _RunConfig) -> 
         for g, geo in zip(groups, geoms0):
             te_line = geo.ring_nodes[:, -1]
             if g.kind == "rotor":
-                nodes = jax.vmap(lambda tl: helical_wake_nodes(
+                nodes = jax.vmap(lambda tl, g=g: helical_wake_nodes(
                     tl, 0.0, g.omega, axial_inflow + axial_extra, dt, cap0, rotation_about_minus_x))(te_line)
                 # the in-plane part of an oblique free stream carries the helix sideways
                 drift = (jnp.arange(cap0 + 1) * dt)[:, None, None] * (freestream * (1.0 - X_HAT))

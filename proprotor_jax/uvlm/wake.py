@@ -7,7 +7,7 @@ contribution exactly zero (the mask is the strength itself); their nodes sit at 
 non-degenerate prescribed positions beyond the last shed row so the kernel never sees 0/0.
 
 Core growth (Lamb-Oseen with Squire's turbulent-viscosity factor, as PteraSoftware):
-    rc^2 = rc0^2 + 4 * 1.25643 * (nu + a1 |Gamma|) * age,
+    rc^2 = rc0^2 + 4 * LAMB_OSEEN * (nu + a1 |Gamma|) * age,
 with |Gamma| smoothed as sqrt(Gamma^2 + eps^2) so the core is differentiable everywhere.
 """
 
@@ -19,6 +19,7 @@ import jax.numpy as jnp
 
 from .kernel import Segments
 
+#: Lamb-Oseen constant of the viscous core growth (the only place its value is written)
 LAMB_OSEEN = 1.25643
 _GAMMA_EPS = 1e-9  # m^2/s, smoothing of |Gamma| in the core law
 
@@ -107,7 +108,7 @@ def wake_prefix_length(active_rings, num_span):
 
 def core_law(core_radius, viscosity_kinematic, squire, scale=1.0):
     """The squared-core function (gamma_seg, age) -> rc^2 [m^2] of wake segments:
-    scale^2 (rc0^2 + 4 * 1.25643 * (nu + a1 |Gamma|) * age). ``scale`` multiplies the whole
+    scale^2 (rc0^2 + 4 * LAMB_OSEEN * (nu + a1 |Gamma|) * age). ``scale`` multiplies the whole
     core radius (1 by default; the core-convergence study divides it by 3)."""
 
     def core2(gamma_seg, age):

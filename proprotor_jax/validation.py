@@ -1,14 +1,14 @@
-"""Input checks run before tracing.
+"""Argument checks run before tracing: the one place for the package's input validators.
 
-Every public constructor calls these on concrete inputs so that bad input fails with a
-``ValueError`` naming the argument. Under ``jit`` the values are tracers: the checks that need
-concrete values are skipped then (the caller already validated them outside).
+Every public constructor and entry point calls these on concrete inputs so that bad input fails
+with a ``ValueError`` naming the argument. Under ``jit`` the values are tracers: the checks that
+need concrete values are skipped then (the caller already validated them outside).
 """
 
 from __future__ import annotations
 
-import numpy as np
 import jax
+import numpy as np
 
 
 def is_concrete(value) -> bool:
@@ -28,12 +28,14 @@ def as_concrete_array(value, name: str) -> np.ndarray | None:
 
 
 def check_finite(value, name: str) -> None:
+    """Raise ValueError naming ``name`` if concrete ``value`` holds a NaN or inf."""
     arr = as_concrete_array(value, name)
     if arr is not None and not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
 
 
 def check_positive_finite(value, name: str) -> None:
+    """Raise ValueError naming ``name`` unless every entry of concrete ``value`` is finite and > 0."""
     arr = as_concrete_array(value, name)
     if arr is None:
         return
@@ -43,13 +45,12 @@ def check_positive_finite(value, name: str) -> None:
         raise ValueError(f"{name} must be > 0, got {arr}")
 
 
-def check_shape(value, shape: tuple, name: str) -> None:
-    got = np.shape(value)
-    if tuple(got) != tuple(shape):
-        raise ValueError(f"{name} must have shape {shape}, got {got}")
+def check_count(value, name: str, minimum: int = 1) -> int:
+    """``value`` as a Python int; ValueError naming ``name`` unless it is an integer (not a bool)
+    >= ``minimum``. Counts are static (array shapes, loop lengths), so they are never traced."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
 
 
-def check_strictly_increasing(value, name: str) -> None:
-    arr = as_concrete_array(value, name)
-    if arr is not None and arr.size > 1 and not np.all(np.diff(arr) > 0):
-        raise ValueError(f"{name} must be strictly increasing, got {arr}")
+__all__ = ["is_concrete", "as_concrete_array", "check_finite", "check_positive_finite", "check_count"]
