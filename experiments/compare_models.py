@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 
 from proprotor_jax.geometry import TIP_RADIUS  # noqa: E402
 from proprotor_jax.optimizers.history import read_history  # noqa: E402
-from proprotor_jax.problem import DesignProblem, design_from_scaled, analyze  # noqa: E402
+from proprotor_jax.problem import DesignProblem, analyze, design_from_scaled  # noqa: E402
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parent
 

@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from proprotor_jax.problem import DesignProblem, design_from_scaled, analyze
+from proprotor_jax.problem import DesignProblem, analyze, design_from_scaled
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parent
 

@@ -345,7 +345,8 @@ def compare(res, meas):
         }
         dba_err = {rpm: (np.array(r[rpm]["dba"]) - meas[f"dba_{rpm}"]).tolist() for rpm in RPMS}
         bpf_err = [(np.array(r[5400]["bpf"])[:, k] - meas[f"bpf{k + 1}"]).tolist() for k in (0, 1)]
-        worst = lambda d: float(max(max(abs(v) for v in vals) for vals in d.values()))
+        def worst(d):
+            return float(max(max(abs(v) for v in vals) for vals in d.values()))
         out[model] = {
             "fig9": fig9,
             "band_1_10khz_err": band_err,
@@ -403,7 +404,7 @@ def write_table(folder, res, meas, cmp):
         + " |",
         "|---|---|" + "---|---|---|---|" * len(models),
     ]
-    for i, (f, level) in enumerate(meas["fig9"]):
+    for f, level in meas["fig9"]:
         k = band_index(f)
         row = f"| {f:.0f} | {level:.1f} |"
         for m in models:

@@ -329,7 +329,8 @@ def _pchip_across_rows(knots, rows, query):
     vals = jnp.moveaxis(rows, -1, 0)  # (n, ...)
     slopes = pchip_slopes(knots, vals)
     idx = jnp.clip(jnp.searchsorted(knots, q, side="right") - 1, 0, n - 2)
-    take = lambda a, i: jnp.take_along_axis(jnp.moveaxis(a, 0, -1), i[..., None], axis=-1)[..., 0]
+    def take(a, i):
+        return jnp.take_along_axis(jnp.moveaxis(a, 0, -1), i[..., None], axis=-1)[..., 0]
     y0, y1 = take(vals, idx), take(vals, idx + 1)
     d0, d1 = take(slopes, idx), take(slopes, idx + 1)
     h = knots[idx + 1] - knots[idx]

@@ -7,11 +7,11 @@ import json
 
 import numpy as np
 import pytest
+from conftest import read_csv
 from scipy.interpolate import Akima1DInterpolator
 
 import proprotor_jax as pj
 from proprotor_jax import acoustics as ac
-from conftest import read_csv
 
 # budget: ~15 s on 2 cores (two compiles of steady_rotor_noise, 22 evaluations)
 

@@ -5,9 +5,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.interpolate as si
+from conftest import assert_gradient_matches, central_difference_study, read_csv
 
 import proprotor_jax as pj
-from conftest import assert_gradient_matches, central_difference_study, read_csv
 
 
 def test_atmosphere_defaults_and_validation():
@@ -52,7 +52,7 @@ def test_polar_gradient_in_alpha_and_reynolds():
     f = jax.jit(lambda x: jnp.stack(polar(x[0], jnp.exp(x[1]))))
     for d in (np.array([1.0, 0.0]), np.array([0.0, 1.0])):
         exact = jax.jacfwd(f)(jnp.asarray(x0)) @ d
-        exact_rev = jnp.stack([jax.grad(lambda x: f(x)[i])(jnp.asarray(x0)) @ d for i in range(2)])
+        exact_rev = jnp.stack([jax.grad(lambda x, i=i: f(x)[i])(jnp.asarray(x0)) @ d for i in range(2)])
         np.testing.assert_allclose(np.asarray(exact), np.asarray(exact_rev), rtol=1e-12)
         assert_gradient_matches(exact_rev, central_difference_study(f, x0, d, steps=(1e-4, 1e-5, 1e-6)),
                                 1e-6, label="polar")

@@ -234,7 +234,6 @@ def test_one_sided_tie_check_prices_inequalities_only_toward_violation():
     active inequality that the move relaxes earns nothing (step-size study). Case 4's plateau:
     chord control points 1-3 tied on the 5 in bound, per-station curvature rows active there."""
     from proprotor_jax.optimizers.ties import one_sided_tie_check, tied_points_on_bounds
-
     from proprotor_jax.settings import CaseSettings
 
     prob = pj.DesignProblem(CaseSettings(name="plateau", concavity=True, concavity_form="stations",

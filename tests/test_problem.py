@@ -4,9 +4,9 @@ import json
 
 import numpy as np
 import pytest
+from conftest import assert_gradient_matches, central_difference_study
 
 import proprotor_jax as pj
-from conftest import assert_gradient_matches, central_difference_study
 from proprotor_jax.problem import DesignProblem
 from proprotor_jax.settings import CaseSettings
 

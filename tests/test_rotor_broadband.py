@@ -274,9 +274,9 @@ def test_broadband_dba_gradient_matches_central_differences():
     value_and_grad = jax.jit(jax.value_and_grad(broadband_dba))
     g = np.asarray(value_and_grad(jnp.asarray(x0))[1])
     rng = np.random.default_rng(5)
-    block = lambda k, scale: np.r_[
-        np.zeros(1 + 20 * k), scale * rng.uniform(-1, 1, 20), np.zeros(40 - 20 * k)
-    ]
+    def block(k, scale):
+        return np.r_[np.zeros(1 + 20 * k), scale * rng.uniform(-1, 1, 20), np.zeros(40 - 20 * k)]
+
     directions = {
         "omega": np.eye(61)[0] * OMEGA,
         "W (relative)": block(0, 1.0) * x0,

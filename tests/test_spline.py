@@ -5,8 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.interpolate as si
-
 from conftest import assert_gradient_matches, central_difference_study
+
 from proprotor_jax import spline
 from proprotor_jax.spline import akima, pchip
 
@@ -59,11 +59,13 @@ def test_gradient_wrt_values_and_queries(interp):
     y = np.array([1.0, 1.3, 1.9, 2.2, 2.1, 1.5])  # one interior extremum, no ties
     xq = np.linspace(0.03, 0.97, 20)
     w = RNG.normal(size=xq.shape)
-    fy = lambda yy: jnp.sum(w * interp(x, yy, xq))
+    def fy(yy):
+        return jnp.sum(w * interp(x, yy, xq))
     direction = RNG.normal(size=y.shape)
     exact = jnp.dot(jax.grad(fy)(jnp.asarray(y)), direction)
     assert_gradient_matches(exact, central_difference_study(fy, y, direction), 1e-8, label="dy")
-    fq = lambda q: jnp.sum(w * interp(x, y, q))
+    def fq(q):
+        return jnp.sum(w * interp(x, y, q))
     dq = RNG.normal(size=xq.shape)
     exact_q = jnp.dot(jax.grad(fq)(jnp.asarray(xq)), dq)
     assert_gradient_matches(exact_q, central_difference_study(fq, xq, dq), 1e-8, label="dxq")

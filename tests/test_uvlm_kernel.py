@@ -114,7 +114,8 @@ def test_native_kernel_equals_jax_kernel_with_coincident_points():
     w = jnp.asarray(rng.normal(size=(33, 3)))
 
     def run(backend):
-        f = lambda p, a, b, g, c: induced_velocity(p, Segments(a, b, g, c), block=8, backend=backend)
+        def f(p, a, b, g, c):
+            return induced_velocity(p, Segments(a, b, g, c), block=8, backend=backend)
         v, vjp = jax.vjp(jax.jit(f), *args)
         return v, vjp(w)
 

@@ -5,7 +5,6 @@ The paper-size baseline run is marked slow.
 """
 
 import equinox as eqx
-import jax
 import numpy as np
 import pytest
 

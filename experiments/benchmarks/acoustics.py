@@ -139,7 +139,8 @@ def _broadband_rows(rotor, sol, omega, air, obs100):
         bb = broadband(w, alpha, omega, v_inf, observer)
         return pj.acoustics.combine_tonal_broadband(hist, bb).oaspl_a_weighted
 
-    oaspl = lambda *a: broadband(*a).oaspl
+    def oaspl(*a):
+        return broadband(*a).oaspl
     args = (base.speed, base.alpha, jnp.asarray(omega), jnp.asarray(V_INF), MIC)
     targs = args[:2] + (sol.Np, sol.Tp) + args[2:]
     args100 = args[:4] + (obs100,)

@@ -118,7 +118,8 @@ def main():
                  *_timed(batch_grad, chords, twists, omegas, repeats=reps), nb))
 
     if args.profile:
-        from proprotor_jax.bemt import residual as res, root
+        from proprotor_jax.bemt import residual as res
+        from proprotor_jax.bemt import root
         inp = res.StationInputs(rotor=rotor, vx=V_INF * jnp.ones(20), vy=OMEGA * rotor.radii,
                                 pitch=jnp.asarray(0.0), air=pj.Atmosphere(),
                                 mach_factor=jnp.asarray(0.0))
@@ -148,7 +149,7 @@ def main():
         t = {name: best for name, _, best, _, _ in rows}
         print(f"native / JAX root finder, best times: value {t['solve (efficiency, thrust), native roots'] / t['solve (efficiency, thrust), JAX roots']:.2f}, "
               f"value + gradient {t['solve + gradient, native roots'] / t['solve + gradient, JAX roots']:.2f}")
-    for name, comp, best, med, count in rows:
+    for name, _compile, best, _median, count in rows:
         if count > 1:
             print(f"{name}: {count / best:,.0f} designs/s (best)")
     try:

@@ -24,10 +24,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-jax.config.update("jax_enable_x64", True)
-
-from proprotor_jax.uvlm import native
+from proprotor_jax.uvlm import native  # importing proprotor_jax enables float64
 from proprotor_jax.uvlm.kernel import Segments, induced_velocity, resolve_backend
+
+jax.config.update("jax_enable_x64", True)  # explicit: the timings are float64
 
 
 def best_time(fn, *args, repeats):

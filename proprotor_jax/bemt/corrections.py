@@ -11,9 +11,8 @@ passes (guarded divisions use the double-``where`` pattern).
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import math
+from typing import NamedTuple
 
 import jax.numpy as jnp
 

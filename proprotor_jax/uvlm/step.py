@@ -24,14 +24,19 @@ from __future__ import annotations
 import math
 
 import jax
-import numpy as np
 import jax.numpy as jnp
+import numpy as np
 
 from .corrections import apply_strip_corrections
 from .kernel import Segments, induced_velocity, ring_influence
 from .lattice import SurfaceGeometry, ring_corners, rotation_about_minus_x, rotor_body_velocity
-from .wake import (grid_segment_strengths, grid_segments, grid_segments_by_row, shed_and_convect,
-                   wake_prefix_length)
+from .wake import (
+    grid_segment_strengths,
+    grid_segments,
+    grid_segments_by_row,
+    shed_and_convect,
+    wake_prefix_length,
+)
 
 X_HAT = np.array([1.0, 0.0, 0.0])  # NumPy: module constants must not become tracers
 
