@@ -31,7 +31,7 @@ def main():
     rows = []
     for i, xs in enumerate(starts):
         t = time.perf_counter()
-        res = pj.optimize(prob, method="slsqp", x0=xs, progress=False)
+        res = pj.optimize(prob, pj.SLSQP(), x0=xs, progress=False)
         e = prob.evaluate(res.x)
         rows.append({"start": i, "x0": xs.tolist(), "x": res.x.tolist(), "success": res.success,
                      "iterations": res.iterations, "efficiency": e["efficiency"], "rpm": e["rpm"],

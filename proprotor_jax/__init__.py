@@ -58,8 +58,8 @@ def __getattr__(name):
         from .problem import DesignProblem
 
         return DesignProblem
-    if name == "optimize":
-        from .optimizers import optimize
+    if name in ("optimize", "SLSQP", "AugmentedLagrangian", "OptimizationProblem"):
+        from . import optimizers
 
-        return optimize
+        return getattr(optimizers, name)
     raise AttributeError(f"module 'proprotor_jax' has no attribute {name!r}")

@@ -36,6 +36,7 @@ def optimize_to_folder(settings, out, *, x0=None, resume: bool = False, maxiter:
     """
     from .io import build_result_record, write_result
     from .optimizers import optimize
+    from .optimizers.options import solver_from_method
     from .problem import DesignProblem
 
     t0 = time.perf_counter()
@@ -47,10 +48,11 @@ def optimize_to_folder(settings, out, *, x0=None, resume: bool = False, maxiter:
         print(f"{settings.name}: model={settings.model}, constraints={list(prob.constraint_names)}, "
               f"thrust target {prob.thrust_target:.6f} N (set-up incl. compilation "
               f"{time.perf_counter() - t0:.1f} s)", file=sys.stderr)
-    res = optimize(prob, method=settings.method, x0=x0, history_path=out / "history.jsonl",
-                   resume=resume, progress=progress,
-                   maxiter=settings.maxiter if maxiter is None else maxiter,
-                   stationarity_tol=settings.stationarity_tol, feasibility_tol=settings.feasibility_tol)
+    solver = solver_from_method(settings.method, maxiter=settings.maxiter if maxiter is None else maxiter,
+                                stationarity_tol=settings.stationarity_tol,
+                                feasibility_tol=settings.feasibility_tol)
+    res = optimize(prob, solver, x0=x0, history_path=out / "history.jsonl", resume=resume,
+                   progress=progress)
     record = build_result_record(prob, res)
     record["total_wall_time_s"] = time.perf_counter() - t0
     write_result(out / "result.json", record)
@@ -69,7 +71,7 @@ def _optimize(args) -> int:
                                      progress=not args.quiet)
     k = res.kkt
     print(json.dumps({
-        "case": s.name, "success": res.success, "iterations": res.iterations,
+        "case": s.name, "success": res.success, "result": res.result, "iterations": res.iterations,
         "efficiency": [record["initial"]["efficiency"], record["final"]["efficiency"]],
         "rpm": [record["initial"]["rpm"], record["final"]["rpm"]],
         "stationarity": k["stationarity"], "feasibility": k["feasibility"],

@@ -383,7 +383,7 @@ class DesignProblem:
         return self._lower_phys + self._span_phys * np.asarray(x, dtype=np.float64)
 
     def design_from_x(self, x) -> Design:
-        x = self._check_x(x)
+        x = self.check_x(x)
         p = self.physical_from_x(x)
         return Design(rpm_to_omega(p[0]), p[1 : 1 + NUM_CP], p[1 + NUM_CP :], cp_radii=self._cp_radii)
 
@@ -395,7 +395,9 @@ class DesignProblem:
     def _design_traced(self, x):
         return design_from_scaled(x, self.settings)
 
-    def _check_x(self, x) -> np.ndarray:
+    def check_x(self, x) -> np.ndarray:
+        """x as a float64 (13,) array; ValueError naming ``x`` when it is not numeric, has
+        another shape or is not finite."""
         try:
             x = np.asarray(x, dtype=np.float64)
         except (TypeError, ValueError) as exc:
@@ -412,7 +414,7 @@ class DesignProblem:
         return jnp.stack([out[k] for k in OUTPUT_NAMES])
 
     def _evaluate_cached(self, x, need_jacobian: bool):
-        x = self._check_x(x)
+        x = self.check_x(x)
         c = self._cache
         if c.x is None or not np.array_equal(c.x, x):
             values, jac, reported_oaspl, primary, d_primary_dz = self._outputs_and_jacobian(jnp.asarray(x))
@@ -483,7 +485,7 @@ class DesignProblem:
         derivatives at x + sign eps e_index. Used by the one-sided tie check
         (:func:`proprotor_jax.optimizers.ties.one_sided_tie_check`).
         """
-        x = self._check_x(x)
+        x = self.check_x(x)
         if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < x.size:
             raise ValueError(f"index must be an integer in [0, {x.size}), got {index!r}")
         if sign not in (1.0, -1.0):
@@ -539,6 +541,13 @@ class DesignProblem:
                    objective=f, constraints=dict(zip(self.constraint_names, g.tolist())))
         return out
 
+    def progress_report(self, x) -> dict:
+        """What each optimizer history record stores and each progress line prints at x: rpm,
+        efficiency, thrust [N] and oaspl [dB] (None where not computed). From the cached
+        evaluation at x (:meth:`evaluate`)."""
+        values = self.evaluate(x)
+        return {k: values[k] for k in ("rpm", "efficiency", "thrust", "oaspl")}
+
     def oaspl(self, x) -> float:
         """OASPL [dB] at the case's microphone for design x (forward only, compiled once)."""
         if not acoustics_available():
@@ -546,7 +555,7 @@ class DesignProblem:
         if self._oaspl_fn is None:
             self._oaspl_fn = jax.jit(lambda xx: analyze(self._design_traced(xx), self.settings,
                                                         with_oaspl=True)["oaspl"])
-        return float(self._oaspl_fn(jnp.asarray(self._check_x(x))))
+        return float(self._oaspl_fn(jnp.asarray(self.check_x(x))))
 
     def details(self, x) -> dict:
         """Per-station distributions (radii, chord, twist, Np, Tp, alpha, cl, cd, ...) at x.
@@ -554,7 +563,7 @@ class DesignProblem:
         if self._details is None:
             self._details = jax.jit(lambda xx: analyze(self._design_traced(xx), self.settings,
                                                        with_oaspl=self._with_oaspl, details=True))
-        return {k: np.asarray(v) for k, v in self._details(jnp.asarray(self._check_x(x))).items()}
+        return {k: np.asarray(v) for k, v in self._details(jnp.asarray(self.check_x(x))).items()}
 
     def summary(self, x) -> dict:
         """The fields result.json reports for a design: rpm, efficiency, thrust, oaspl, cps."""

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from proprotor_jax.optimizers.auglag import run_auglag
+import proprotor_jax as pj
 
 
 class QuadraticProblem:
@@ -35,15 +35,24 @@ class QuadraticProblem:
         dg = np.array([[0.0, 1.0, 1.0], [0.0, -1.0, 1.0]])
         return (f, g, df, dg) if gradients else (f, g, None, None)
 
-    def evaluate(self, x):
-        return {"rpm": 0.0, "efficiency": 0.0, "thrust": 0.0, "oaspl": None}
-
-    # what pj.optimize needs beyond the optimizer itself
+    # the rest of what an OptimizationProblem has: no spline control points here
     def initial_point(self):
         return np.array([0.1, 0.9, 0.1])
 
-    def _check_x(self, x):
+    def check_x(self, x):
         return np.asarray(x, float)
+
+    def progress_report(self, x):
+        return {"x0": float(x[0])}
+
+    def control_point_groups(self):
+        return []
+
+    def control_point_bends(self):
+        return []
+
+    def one_sided_gradients(self, x, index, sign, eps=1e-8):
+        raise NotImplementedError("no control points")
 
 
 class Crash(RuntimeError):
@@ -66,7 +75,7 @@ class CrashingProblem(QuadraticProblem):
 @pytest.mark.parametrize("start", [(0.1, 0.9, 0.1), (0.5, 0.0, 1.0), (1.0, 1.0, 1.0)])
 def test_auglag_finds_the_closed_form_kkt_point(start):
     prob = QuadraticProblem()
-    res = run_auglag(prob, np.asarray(start), progress=False)
+    res = pj.optimize(prob, pj.AugmentedLagrangian(), x0=np.asarray(start), progress=False)
     assert res.success, res.message
     np.testing.assert_allclose(res.x, [1.0, 0.3, 0.3], atol=1e-6)
     assert res.kkt["feasibility"] <= 1e-8
@@ -77,8 +86,6 @@ def test_auglag_finds_the_closed_form_kkt_point(start):
 def test_auglag_resumes_inside_an_outer_iteration(tmp_path):
     """Killed in the middle of the first inner minimization (before any history record), the
     resumed run starts from the inner checkpoint, not from x0, and reaches the same point."""
-    import proprotor_jax as pj
-
     reference = pj.optimize(QuadraticProblem(), method="auglag", progress=False)
     history = tmp_path / "history.jsonl"
     crashing = CrashingProblem(limit=6)
@@ -113,14 +120,67 @@ def test_reduced_lbfgs_direction_is_newton_on_the_free_variables():
 
     d = np.array([2.0, 5.0, 0.5, 8.0])  # Hessian diagonal
     pairs = [(e, d * e) for e in np.eye(4)[[2, 0, 3, 1]]]  # (s, y = H s), axis 2 first
-    x = np.full(4, 0.5)
     g = np.array([1.0, -2.0, 3.0, 0.4])
     free = np.array([True, True, False, True])
-    direction, used = _reduced_lbfgs_direction(np.where(free, g, 0.0), free, pairs, x)
+    direction, used = _reduced_lbfgs_direction(np.where(free, g, 0.0), free, pairs)
     assert used == 3
     np.testing.assert_allclose(direction, np.where(free, g / d, 0.0), rtol=1e-12, atol=1e-15)
     # no pairs: the first-step rule of optax (gradient scaled to a step of at most 1)
-    direction, used = _reduced_lbfgs_direction(np.where(free, g, 0.0), free, [], x)
+    direction, used = _reduced_lbfgs_direction(np.where(free, g, 0.0), free, [])
     gf = np.where(free, g, 0.0)
     assert used == 0
     np.testing.assert_allclose(direction, gf * min(1.0, 1.0 / np.linalg.norm(gf)), rtol=1e-12)
+
+
+def _spd(n, seed):
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    return q @ np.diag(np.geomspace(0.3, 30.0, n)) @ q.T, rng
+
+
+def test_two_loop_is_the_exact_inverse_after_n_conjugate_pairs():
+    """On a quadratic with Hessian A, n exact secant pairs (s, A s) along A-conjugate
+    directions make the BFGS inverse update exact (Nocedal & Wright, Theorem 6.4 / the
+    hereditary property): H g = A^-1 g, from numpy's solve."""
+    from proprotor_jax.optimizers.auglag import two_loop_direction
+
+    n = 6
+    a, rng = _spd(n, 0)
+    directions = []
+    for v in rng.normal(size=(n, n)):  # Gram-Schmidt in the A inner product
+        for d in directions:
+            v = v - (d @ a @ v) / (d @ a @ d) * d
+        directions.append(v)
+    pairs = [(d, a @ d) for d in directions]
+    g = rng.normal(size=n)
+    np.testing.assert_allclose(two_loop_direction(g, pairs), np.linalg.solve(a, g), rtol=1e-10)
+
+
+def test_two_loop_matches_optax_and_the_dense_bfgs_update():
+    """Along a path with non-conjugate pairs: optax.scale_by_lbfgs through its public
+    init/update (the previous implementation's library) and the dense BFGS inverse update
+    H+ = V^T H V + rho s s^T from gamma I give the same direction."""
+    import jax.numpy as jnp
+    import optax
+
+    from proprotor_jax.optimizers.auglag import two_loop_direction
+
+    n, memory = 5, 3
+    a, rng = _spd(n, 1)
+    path = rng.normal(size=(7, n))
+    grads = path @ a.T + rng.normal(size=n)  # gradients of a quadratic: y = A s exactly
+    lbfgs = optax.scale_by_lbfgs(memory_size=memory)
+    state = lbfgs.init(jnp.asarray(path[0]))
+    for k in range(len(path)):
+        reference, state = lbfgs.update(jnp.asarray(grads[k]), state, jnp.asarray(path[k]))
+        pairs = [(path[j + 1] - path[j], grads[j + 1] - grads[j]) for j in range(max(0, k - memory), k)]
+        mine = two_loop_direction(grads[k], pairs)
+        np.testing.assert_allclose(mine, np.asarray(reference), rtol=1e-9, atol=1e-12)
+        if pairs:
+            s_new, y_new = pairs[-1]
+            h = (s_new @ y_new) / (y_new @ y_new) * np.eye(n)
+            for s, y in pairs:
+                rho = 1.0 / (s @ y)
+                v = np.eye(n) - rho * np.outer(y, s)
+                h = v.T @ h @ v + rho * np.outer(s, s)
+            np.testing.assert_allclose(mine, h @ grads[k], rtol=1e-9)

@@ -27,7 +27,7 @@ def test_optimize_case1_writes_results(case1_problem, tmp_path, capsys):
     lines = (out / "history.jsonl").read_text().splitlines()
     assert len(lines) == record["iterations"] + 1  # iteration 0: the start point
     summary = json.loads(capsys.readouterr().out)
-    assert summary["success"] is True
+    assert summary["success"] is True and summary["result"] == "converged"
     # figures can be redrawn from the files alone
     for name in ("design.png", "convergence.png"):
         (out / name).unlink()

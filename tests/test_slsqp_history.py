@@ -9,8 +9,7 @@ what the callback alone would have recorded."""
 import numpy as np
 from scipy.optimize import minimize
 
-from proprotor_jax.optimizers.history import HistoryWriter
-from proprotor_jax.optimizers.slsqp import run_slsqp
+import proprotor_jax as pj
 
 
 class RosenbrockOnACircle:
@@ -39,11 +38,24 @@ class RosenbrockOnACircle:
         f, g, df, dg = self.parts(x)
         return (f, g, df, dg) if gradients else (f, g, None, None)
 
-    def evaluate(self, x):
-        return {"rpm": 0.0, "efficiency": 0.0, "thrust": 0.0, "oaspl": None}
+    # the rest of what an OptimizationProblem has: no spline control points here
+    def initial_point(self):
+        return X0.copy()
+
+    def check_x(self, x):
+        return np.asarray(x, float)
+
+    def progress_report(self, x):
+        return {"radius": float(np.linalg.norm(x))}
 
     def control_point_groups(self):
         return []
+
+    def control_point_bends(self):
+        return []
+
+    def one_sided_gradients(self, x, index, sign, eps=1e-8):
+        raise NotImplementedError("no control points")
 
 
 X0 = np.array([-1.2, 1.0, -0.5, 0.8])
@@ -56,7 +68,8 @@ def scipy_reference(start=X0):
     """Independent run from ``start``: the points where SLSQP asked for gradients, and the
     callback's points."""
     grads, callbacks = [], []
-    f = lambda x: RosenbrockOnACircle.parts(x)[0]
+    def f(x):
+        return RosenbrockOnACircle.parts(x)[0]
 
     def df(x):
         grads.append(np.array(x))
@@ -75,18 +88,18 @@ def test_history_is_the_accepted_iterates():
     rejected = [c for c in callbacks if not any(np.array_equal(c, g) for g in grads)]
     assert rejected, "the reference run must backtrack somewhere for this test to mean anything"
 
-    writer = HistoryWriter(None)
-    res = run_slsqp(RosenbrockOnACircle(), X0, restarts=0, ftol=1e-14, stationarity_tol=1e-6, feasibility_tol=1e-8,
-                    progress=False, history=writer)
-    xs = [np.asarray(r["x"]) for r in writer.records]
+    res = pj.optimize(RosenbrockOnACircle(), pj.SLSQP(restarts=0, ftol=1e-14, stationarity_tol=1e-6,
+                                                      feasibility_tol=1e-8), x0=X0, progress=False)
+    records = res.history
+    xs = [np.asarray(r["x"]) for r in records]
     print(f"{len(callbacks)} callbacks ({len(rejected)} rejected trial points), {len(accepted)} accepted "
           f"iterates; history {len(xs)} records, stop: {res.message}, x {res.x}, "
           f"stationarity {res.kkt['stationarity']:.1e}")
     assert res.success
-    assert [r["iteration"] for r in writer.records] == list(range(len(xs)))
+    assert [r["iteration"] for r in records] == list(range(len(xs)))
     np.testing.assert_array_equal(xs[0], X0)
     # every record but a final KKT-stop trial point is an accepted iterate, in order
-    body = xs[:-1] if writer.records[-1].get("line_search_trial") else xs
+    body = xs[:-1] if records[-1].get("line_search_trial") else xs
     assert len(body) <= len(accepted)
     for x, a in zip(body, accepted):
         np.testing.assert_array_equal(x, a)

@@ -21,10 +21,15 @@ import numpy as np
 import pytest
 from test_slsqp_history import OPTIONS, X0, RosenbrockOnACircle, scipy_reference
 
-from proprotor_jax.optimizers.history import HistoryWriter
-from proprotor_jax.optimizers.slsqp import no_progress_over, run_slsqp
-from proprotor_jax.optimizers.ties import bend_tied_runs, snap_to_bound_plateaus, tied_runs_off_bounds
+import proprotor_jax as pj
+from proprotor_jax.optimizers.slsqp import no_progress_over
+from proprotor_jax.optimizers.ties import (
+    bend_tied_runs,
+    snap_to_bound_plateaus,
+    tied_runs_off_bounds,
+)
 from proprotor_jax.problem import DesignProblem
+
 
 class CountedRosenbrock(RosenbrockOnACircle):
     """The analytic problem with a one-entry cache: ``num_evaluations`` counts distinct points,
@@ -50,16 +55,17 @@ def gradient_points_of_scipy_from(x_start):
 
 
 def test_restart_continues_the_history_from_the_accepted_iterate():
-    writer = HistoryWriter(None)
-    res = run_slsqp(CountedRosenbrock(), X0, restarts=2, stall_evaluations=2, ftol=OPTIONS["ftol"],
-                    stationarity_tol=1e-6, feasibility_tol=1e-8, progress=False, history=writer)
+    res = pj.optimize(CountedRosenbrock(), pj.SLSQP(restarts=2, stall_evaluations=2, ftol=OPTIONS["ftol"]),
+                      x0=X0, progress=False)
     print(res.message)
     found = re.search(r"after (\d+) fresh restarts?, at iterations? ([\d, ]+)\)", res.message)
     assert found, "the reference problem backtracks: at least one restart must have happened"
     restart_iterations = [int(i) for i in found.group(2).split(",")]
     assert int(found.group(1)) == len(restart_iterations) <= 2
-    assert res.success and res.kkt["stationarity"] <= 1e-6
-    records = writer.records
+    assert [r["iteration"] for r in res.restarts] == restart_iterations
+    assert all("evaluations" in r["reason"] for r in res.restarts)
+    assert res.success and res.result == "converged" and res.kkt["stationarity"] <= 1e-6
+    records = res.history
     assert [r["iteration"] for r in records] == list(range(len(records)))
     xs = [np.asarray(r["x"]) for r in records]
     assert not any(np.array_equal(a, b) for a, b in zip(xs[:-1], xs[1:]))
@@ -74,12 +80,11 @@ def test_restart_continues_the_history_from_the_accepted_iterate():
 
 def test_no_restart_without_a_stall():
     """A threshold no step reaches and a converging run: the same history as restarts=0."""
-    a, b = HistoryWriter(None), HistoryWriter(None)
-    kw = dict(ftol=OPTIONS["ftol"], stationarity_tol=1e-6, feasibility_tol=1e-8, progress=False)
-    ra = run_slsqp(CountedRosenbrock(), X0, restarts=0, history=a, **kw)
-    rb = run_slsqp(CountedRosenbrock(), X0, restarts=3, stall_evaluations=1000, history=b, **kw)
-    assert "restart" not in rb.message
-    np.testing.assert_array_equal(np.array([r["x"] for r in a.records]), np.array([r["x"] for r in b.records]))
+    ra = pj.optimize(CountedRosenbrock(), pj.SLSQP(restarts=0, ftol=OPTIONS["ftol"]), x0=X0, progress=False)
+    rb = pj.optimize(CountedRosenbrock(), pj.SLSQP(restarts=3, stall_evaluations=1000, ftol=OPTIONS["ftol"]),
+                     x0=X0, progress=False)
+    assert "restart" not in rb.message and rb.restarts == []
+    np.testing.assert_array_equal(np.array([r["x"] for r in ra.history]), np.array([r["x"] for r in rb.history]))
     np.testing.assert_array_equal(ra.x, rb.x)
 
 
@@ -125,8 +130,8 @@ def test_no_progress_and_snapping_onto_bound_plateaus():
 def test_bemt_case5_analogue_converges_to_the_case4_analogue_optimum():
     case4 = DesignProblem.from_case("case4", model="bemt")
     case5 = DesignProblem.from_case("case5", model="bemt")
-    r4 = run_slsqp(case4, case4.initial_point(), progress=False)
-    r5 = run_slsqp(case5, case5.initial_point(), progress=False)
+    r4 = pj.optimize(case4, pj.SLSQP(), progress=False)
+    r5 = pj.optimize(case5, pj.SLSQP(), progress=False)
     e4, e5 = case4.evaluate(r4.x), case5.evaluate(r5.x)
     print(f"case4 analogue: {r4.message}, eta {e4['efficiency']:.10f}, rpm {e4['rpm']:.2f}\n"
           f"case5 analogue: {r5.message}, eta {e5['efficiency']:.10f}, rpm {e5['rpm']:.2f}, "
@@ -137,3 +142,98 @@ def test_bemt_case5_analogue_converges_to_the_case4_analogue_optimum():
     assert case5.thrust_target == pytest.approx(case4.thrust_target, rel=1e-12)
     assert e5["efficiency"] == pytest.approx(e4["efficiency"], abs=1e-8)
     np.testing.assert_allclose(r5.x, r4.x, atol=2e-3)
+
+
+class SymmetricPlateau:
+    """min (x0 - 0.3)^2 + 2 (x1 - 0.6)^2 + 2 (x2 - 0.6)^2 + (x3 - 0.5)^2 over [0, 1]^4 s.t.
+    sum x = 1.9, with x one control-point curve: from x1 = x2 the iterates keep that tie off
+    the bounds (the problem is symmetric in x1, x2), as SLSQP keeps a plateau of PCHIP."""
+
+    constraint_names = ("sum",)
+    constraint_kinds = ("eq",)
+    bounds = (np.zeros(4), np.ones(4))
+    c = np.array([0.3, 0.6, 0.6, 0.5])
+    w = np.array([1.0, 2.0, 2.0, 1.0])
+
+    def __init__(self):
+        self.num_evaluations = self.num_gradient_evaluations = 0
+
+    def objective_and_constraints(self, x, gradients=True):
+        self.num_evaluations += 1
+        x = np.asarray(x, float)
+        f, g = float(np.sum(self.w * (x - self.c) ** 2)), np.array([x.sum() - 1.9])
+        return (f, g, 2 * self.w * (x - self.c), np.ones((1, 4))) if gradients else (f, g, None, None)
+
+    def initial_point(self):
+        return np.array([0.1, 0.4, 0.4, 0.9])
+
+    def check_x(self, x):
+        return np.asarray(x, float)
+
+    def progress_report(self, x):
+        return {}
+
+    def control_point_groups(self):
+        return [[0, 1, 2, 3]]
+
+    def control_point_bends(self):
+        return [1.0]
+
+    def one_sided_gradients(self, x, index, sign, eps=1e-8):
+        return self.objective_and_constraints(x)[2:]
+
+
+def test_tie_stall_iterations_restart_from_the_plateau_bent_apart():
+    opts = dict(restarts=1, stationarity_tol=1e-10, ftol=1e-14)
+    res = pj.optimize(SymmetricPlateau(), pj.SLSQP(tie_stall_iterations=1, **opts), progress=False)
+    print(res.message, res.restarts)
+    assert len(res.restarts) == 1 and "tied control points off the bounds" in res.restarts[0]["reason"]
+    k = res.restarts[0]["iteration"]
+    tied, bent = (np.asarray(res.history[i]["x"]) for i in (k, k + 1))  # the restart's start point
+    assert abs(tied[1] - tied[2]) <= 1e-9 and abs(bent[1] - bent[2]) > 1e-6
+    assert np.max(np.abs(bent - tied)) <= 2e-3 * 1.25 + 1e-12
+    patient = pj.optimize(SymmetricPlateau(), pj.SLSQP(tie_stall_iterations=1000, **opts), progress=False)
+    assert patient.restarts == []
+
+
+def test_stall_window_sets_the_no_progress_restart():
+    """Rosenbrock's valley: over 2 iterates SLSQP's progress is often below the threshold."""
+    short = pj.optimize(CountedRosenbrock(), pj.SLSQP(stall_window=2, ftol=OPTIONS["ftol"]), x0=X0,
+                        progress=False)
+    print(short.restarts)
+    assert short.restarts and all(r["reason"] == "no progress over 2 iterates" for r in short.restarts)
+    default = pj.optimize(CountedRosenbrock(), pj.SLSQP(ftol=OPTIONS["ftol"]), x0=X0, progress=False)
+    assert default.restarts == [] and default.success
+
+
+def test_stall_rules_in_order():
+    from proprotor_jax.optimizers.slsqp import (
+        StallWatch,
+        keep_tie_restart,
+        restart_after_exit,
+        stall_restart,
+    )
+
+    opts = pj.SLSQP(stall_evaluations=3, tie_stall_iterations=2, stall_window=3)
+    x, bent, snapped = np.array([0.5, 0.5]), np.array([0.5, 0.502]), np.array([1.0, 0.5])
+
+    def rec(evaluations, f=-1.0, stationarity=1e-3):
+        return {"x": x.tolist(), "function_evaluations": evaluations, "objective": f, "stationarity": stationarity}
+
+    watch, r = stall_restart(StallWatch(), rec(5), bent, None, opts, True)
+    assert r is None and watch == StallWatch(5, 1, ((-1.0, 1e-3),))
+    _, r = stall_restart(watch, rec(8), None, None, opts, True)  # a step of 3 evaluations
+    assert r.reason == "the step to it cost 3 evaluations" and np.array_equal(r.x, x)
+    watch2, r = stall_restart(watch, rec(7), bent, None, opts, True)  # 2nd tied iterate
+    assert "2 iterates in a row" in r.reason and np.array_equal(r.x, bent)
+    watch3, r = stall_restart(watch2, rec(8), None, snapped, opts, True)  # 3 flat iterates
+    assert r.reason.startswith("no progress over 3 iterates;") and np.array_equal(r.x, snapped)
+    assert stall_restart(watch2, rec(8), None, snapped, opts, False) == (watch3, None)  # none left
+    assert restart_after_exit(status=0, tied=False, converged=False)
+    assert not restart_after_exit(status=9, tied=False, converged=False)  # iteration limit
+    assert not restart_after_exit(status=8, tied=True, converged=False)  # ties: the tie restart
+    assert not restart_after_exit(status=0, tied=False, converged=True)
+    assert keep_tie_restart(True, -1.0, -0.9, 0.0, 1e-8)
+    assert not keep_tie_restart(True, -1.0, -1.0 + 1e-13, 0.0, 1e-8)  # not lower by 1e-12
+    assert not keep_tie_restart(True, -1.0, -0.9, 1e-7, 1e-8)  # infeasible
+    assert not keep_tie_restart(False, -1.0, -0.9, 0.0, 1e-8)

@@ -36,9 +36,7 @@ def make_record(prob, iteration, x, t_start, extra=None, evaluation_offset=0):
         "cumulative_counts": True,
         "wall_time_s": time.perf_counter() - t_start,
     }
-    values = prob.evaluate(x)
-    record.update(rpm=values["rpm"], efficiency=values["efficiency"], thrust=values["thrust"],
-                  oaspl=values["oaspl"])
+    record.update(prob.progress_report(x))
     if extra:
         record.update(extra)
     return record
@@ -64,18 +62,60 @@ def evaluations_before(records) -> int:
     return total + prev
 
 
-class Progress:
-    """One line per iteration on stderr: iteration, objective, max violation, stationarity."""
+def max_violation(kinds, g) -> float:
+    """Largest constraint violation: max of |g| over the "eq" rows and of max(g, 0) over the
+    "ineq" rows (0 without constraints)."""
+    g = np.asarray(g)
+    kinds = np.asarray(kinds)
+    return float(max(np.max(np.abs(g[kinds == "eq"]), initial=0.0),
+                     np.max(np.maximum(g[kinds == "ineq"], 0.0), initial=0.0)))
 
-    def __init__(self, enabled: bool, label: str):
-        self.enabled = enabled
-        if enabled:
-            print(f"[{label}] {'iter':>5} {'objective':>14} {'max viol':>10} {'KKT stat':>10} "
-                  f"{'rpm':>8} {'thrust N':>10}", file=sys.stderr, flush=True)
-            self.label = label
 
-    def __call__(self, record):
-        if self.enabled:
-            print(f"[{self.label}] {record['iteration']:5d} {record['objective']:14.10f} "
-                  f"{record['feasibility']:10.2e} {record['stationarity']:10.2e} "
-                  f"{record['rpm']:8.1f} {record['thrust']:10.5f}", file=sys.stderr, flush=True)
+class Recorder:
+    """History records and progress lines of one run of ``prob``.
+
+    ``t0``: the run's start on ``time.perf_counter()`` (earlier processes' wall time already
+    subtracted); ``evaluation_offset``: added to ``prob.num_evaluations`` so that counts are
+    those of the whole run (:func:`make_record`). With ``progress`` each shown record prints
+    one line on stderr: iteration, objective, max violation, stationarity and the problem's
+    progress report (a header line before the first).
+    """
+
+    def __init__(self, prob, t0: float, evaluation_offset: int, label: str, progress: bool):
+        self.prob, self.t0, self.offset = prob, t0, int(evaluation_offset)
+        self.label, self.progress = label, progress
+        self.report_keys = None  # known from the first record; the header waits for it
+        self._header_printed = False
+
+    def record(self, x, iteration: int = -1, extra=None) -> dict:
+        rec = make_record(self.prob, iteration, x, self.t0, extra=extra, evaluation_offset=self.offset)
+        if self.report_keys is None:
+            self.report_keys = tuple(k for k in rec if k not in _BASE_KEYS and k not in (extra or {}))
+        return rec
+
+    def evaluations(self) -> tuple[int, int]:
+        """(model evaluations, gradient evaluations) of the whole run so far."""
+        return (int(self.prob.num_evaluations) + self.offset,
+                int(self.prob.num_gradient_evaluations) + self.offset)
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def show(self, record) -> None:
+        if not self.progress:
+            return
+        keys = self.report_keys or ()
+        if not self._header_printed:
+            self._header_printed = True
+            print(f"[{self.label}] {'iter':>5} {'objective':>14} {'max viol':>10} {'KKT stat':>10}"
+                  + "".join(f" {k:>10}" for k in keys), file=sys.stderr, flush=True)
+        values = "".join(" " + (f"{'-':>10}" if record.get(k) is None else f"{record[k]:10.6g}") for k in keys)
+        print(f"[{self.label}] {record['iteration']:5d} {record['objective']:14.10f} "
+              f"{record['feasibility']:10.2e} {record['stationarity']:10.2e}{values}",
+              file=sys.stderr, flush=True)
+
+
+#: the keys make_record writes before the problem's progress report
+_BASE_KEYS = ("iteration", "x", "objective", "constraints", "stationarity", "feasibility",
+              "complementarity", "function_evaluations", "gradient_evaluations", "cumulative_counts",
+              "wall_time_s")

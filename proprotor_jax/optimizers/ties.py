@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 
@@ -35,13 +37,27 @@ def separate_ties(values, bounds, tol=1e-9, gap=0.01):
     return x if changed else None
 
 
+def per_group(x, groups, moves):
+    """x (a copy) with ``moves[j]`` applied to ``x[groups[j]]`` for each control-point group;
+    a move returns the group's new values or None (unchanged). None when no move changed
+    anything."""
+    x = np.array(x, dtype=float)
+    changed = False
+    for idx, move in zip(groups, moves):
+        moved = move(x[idx])
+        if moved is not None:
+            x[idx] = moved
+            changed = True
+    return x if changed else None
+
+
 def tied_points_on_bounds(prob, x, tol=1e-9):
     """Scaled-vector indices of control points tied with a neighbour, and whether all of them
     lie on a bound of the scaled box [0, 1] (the only ties :func:`one_sided_tie_check` handles)."""
     x = np.asarray(x, dtype=np.float64)
     tied = set()
     for idx in prob.control_point_groups():
-        for a, b in zip(idx[:-1], idx[1:]):
+        for a, b in itertools.pairwise(idx):
             if abs(x[a] - x[b]) <= tol:
                 tied.update((a, b))
     tied = sorted(tied)
@@ -66,10 +82,11 @@ def one_sided_tie_check(prob, x, multipliers, eps=1e-8):
     :meth:`~proprotor_jax.DesignProblem.one_sided_gradients` (the model's derivatives at x,
     where it is smooth, chained with the spline's at the probe: no model run per tied point).
     An equality is held (its multiplier prices the correction); an active inequality is
-    priced only where the move pushes it toward violation. Where the move relaxes it (s_i dg_j/dx_i < 0) it earns nothing: an inequality that becomes
-    inactive cannot pay for a worse objective, so counting its multiplier there (the plain
-    Lagrangian derivative) would call an optimum a failure (case 4: the hub chord point of a
-    plateau relaxes the curvature row that holds it at the tie). D_i >= 0 for all i: no single
+    priced only where the move pushes it toward violation. Where the move relaxes it
+    (s_i dg_j/dx_i < 0) it earns nothing: an inequality that becomes inactive cannot pay for a
+    worse objective, so counting its multiplier there (the plain Lagrangian derivative) would
+    call an optimum a failure (e.g. a control point at the end of a plateau whose inward move
+    relaxes the curvature row that holds it at the tie). D_i >= 0 for all i: no single
     tied point can move inward with a first-order gain. It checks the coordinate directions,
     not every combination of them.
 
@@ -100,10 +117,8 @@ def one_sided_tie_check(prob, x, multipliers, eps=1e-8):
 def tie_check_record(prob, x, kkt, stationarity_tol):
     """The one-sided tie check at a KKT point ``x`` (``kkt``: its kkt_measures) as stored in a
     result: {"indices", "one_sided_lagrangian_derivatives", "passed"}; None when x has no tied
-    control points or a tie off the bounds (which the check cannot settle), and for problems
-    without PCHIP control points (no ``control_point_groups``)."""
-    if not hasattr(prob, "control_point_groups"):
-        return None
+    control points or a tie off the bounds (which the check cannot settle), as for problems
+    without PCHIP control points (empty ``control_point_groups``)."""
     tied, on_bounds = tied_points_on_bounds(prob, x)
     if not tied or not on_bounds:
         return None
@@ -133,8 +148,7 @@ def bend_tied_runs(values, bend, gap=2e-3, tol=1e-9):
     A run of equal control points (a plateau) is a kink of PCHIP: its slopes are zero there and
     the exact derivative is that of the zero-slope branch. Linearized on that branch, the
     curvature rows forbid any unequal move of the run (a Hermite piece with zero end slopes is
-    S-shaped), so SLSQP can only move the plateau as a whole (case 5 and its BEMT analogue crawl
-    that way). The run is bent by ``gap`` (scaled units) into a small arch, ``bend`` = +1 up
+    S-shaped), so SLSQP can only move the plateau as a whole. The run is bent by ``gap`` (scaled units) into a small arch, ``bend`` = +1 up
     (concave down, allowed by the chord rows c'' <= 0) or -1 down (the twist rows theta'' >= 0),
     plus a tilt of gap/4 across the run so that no two neighbours stay equal; clipped to [0, 1].
     """
