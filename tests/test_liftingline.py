@@ -81,7 +81,8 @@ def test_helical_wake_matches_the_vortex_cylinder_limit():
 @pytest.mark.parametrize("label,design", DESIGNS, ids=[d[0] for d in DESIGNS])
 def test_lattice_energy_budget_matches_its_helical_wake(label, design):
     """Energy: Q Omega - T V of the inviscid lattice equals the induced power that its own
-    circulation needs on a helical wake, to 2.5 % (measured +0.5 to +1.4 % at these designs),
+    circulation needs on a helical wake, to 2.5 % (measured +0.5 % at the baseline, +1.5 to
+    +1.9 % at the committed optima),
     and Kutta-Joukowski on that circulation at the quarter chord gives its thrust to 2.5 %
     (measured up to 1.5 %: the lattice's bound vorticity is spread over the chord and sees
     the induced velocity there, a lifting line's sits at the quarter chord)."""
@@ -101,9 +102,10 @@ def test_lattice_energy_budget_matches_its_helical_wake(label, design):
 def test_lattice_agrees_with_lifting_line(label, design):
     """Same section law on both sides (cl = 2 pi alpha, no drag). Baseline (slender blade,
     c / r <= 0.63): thrust within 5 %, efficiency within 0.005 (measured -1.4 %, +0.0025).
+    The committed optima are slender too (measured -1.4 to -2.5 %, +0.0022 to +0.0025).
     Wide-root designs (c / r up to 2 at the hub, where the lifting line's single bound vortex
     at the quarter chord is a poor model of the blade): thrust within 12 %, efficiency
-    within 0.02 (measured on the earlier optima: up to 10.5 % and 0.016)."""
+    within 0.02."""
     rotor = pj.rotor_from_design(design, num_stations=NUM_STATIONS, polar=THIN)
     omega = float(design.omega)
     line = ll.solve(rotor, V, omega, AIR, viscous=False)
