@@ -137,8 +137,27 @@ def _rotor_from_station_inputs(z, settings: CaseSettings):
 def rotor_aerodynamics_and_noise(rotor, omega, settings: CaseSettings, with_oaspl: bool = True,
                                  details: bool = False) -> dict:
     """:func:`aerodynamics_and_noise` of a :class:`~proprotor_jax.Rotor` at ``omega``
-    [rad/s] (the case's operating point, model and microphone from ``settings``)."""
-    air = Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
+    [rad/s] (the case's operating point, model and microphone from ``settings``):
+    :func:`rotor_aerodynamics` followed by :func:`rotor_noise`."""
+    out = rotor_aerodynamics(rotor, omega, settings, details)
+    aero = out.pop("aero")
+    use_noise = with_oaspl and acoustics_available()
+    out["oaspl"] = rotor_noise(rotor, omega, settings, aero) if use_noise else jnp.zeros(())
+    return out
+
+
+def _case_air(settings: CaseSettings) -> Atmosphere:
+    return Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
+
+
+def rotor_aerodynamics(rotor, omega, settings: CaseSettings, details: bool = False) -> dict:
+    """The case's aerodynamic model of a :class:`~proprotor_jax.Rotor` at ``omega`` [rad/s]:
+    a dict of thrust [N] and torque [N m] (the lattice's: means over the last revolution)
+    and "aero", the model's solution (a ``pj.bemt.solve`` solution or a ``pj.uvlm.simulate``
+    result, what :func:`rotor_noise` needs); with ``details`` also the per-station loads Np,
+    Tp [N/m] and section data (BEMT: alpha, cl, cd, phi, a, ap, W, F, converged; lattice:
+    Np_t, Tp_t over the last revolution, cl, cd, alpha, wing_lift_coefficient)."""
+    air = _case_air(settings)
     v_inf = settings.v_inf
     out = {}
     if settings.model == "bemt":
@@ -172,29 +191,35 @@ def rotor_aerodynamics_and_noise(rotor, omega, settings: CaseSettings, with_oasp
             out["cl"] = jnp.mean(sim.rotor_cl[last], axis=(0, 1))
             out["cd"] = jnp.mean(sim.rotor_cd[last], axis=(0, 1))
             out["alpha"] = jnp.mean(sim.rotor_alpha[last], axis=(0, 1))
-    if with_oaspl and acoustics_available() and design_noise.uses_design_noise(settings):
-        # total (tonal + broadband) noise or several observers (settings.noise_metric,
-        # noise_observers): the value takes the "oaspl" slot, constraint and Jacobian unchanged
-        oaspl = design_noise.noise_metric(rotor, omega, settings, air, aero)
-    elif with_oaspl and acoustics_available():
-        if settings.model == "bemt":
-            # check="nan": an invalid acoustic evaluation poisons the outputs (DesignProblem
-            # raises on them, naming x) instead of a host callback that keeps the compiled
-            # program out of the persistent compilation cache
-            oaspl = _acoustics.rotor_oaspl(rotor, loads["Np"], loads["Tp"], omega, v_inf, settings.observer,
-                                           air=air, observer_moves_with_rotor=settings.observer_moves_with_rotor,
-                                           check="nan")
-        else:  # pragma: no cover
-            oaspl = _acoustics.unsteady_rotor_oaspl(rotor, loads["Np_t"], loads["Tp_t"], omega, v_inf,
-                                                    settings.observer, air=air,
-                                                    observer_moves_with_rotor=settings.observer_moves_with_rotor,
-                                                    check="nan")
-    else:
-        oaspl = jnp.zeros(())
-    out.update(thrust=thrust, torque=torque, oaspl=oaspl)
+    out.update(thrust=thrust, torque=torque, aero=aero)
     if details:
         out.update(loads)
     return out
+
+
+def rotor_noise(rotor, omega, settings: CaseSettings, aero):
+    """The case's noise metric [dB or dBA] of a rotor at ``omega`` [rad/s] with the
+    aerodynamic solution ``aero`` of :func:`rotor_aerodynamics`: the tonal compact-F1A OASPL
+    at the microphone, or with ``noise_metric`` / ``noise_observers`` the
+    :mod:`proprotor_jax.design_noise` metric. NaN (not an error) for an invalid acoustic
+    evaluation: a source moving supersonically toward the microphone (Mr >= 1) or an
+    observer window outside the source samples."""
+    air = _case_air(settings)
+    if design_noise.uses_design_noise(settings):
+        # total (tonal + broadband) noise or several observers (settings.noise_metric,
+        # noise_observers): the value takes the "oaspl" slot, constraint and Jacobian unchanged
+        return design_noise.noise_metric(rotor, omega, settings, air, aero)
+    # check="nan": an invalid acoustic evaluation poisons the outputs (DesignProblem raises on
+    # them, naming x) instead of a host callback that keeps the compiled program out of the
+    # persistent compilation cache
+    moves = settings.observer_moves_with_rotor
+    if settings.model == "bemt":
+        return _acoustics.rotor_oaspl(rotor, aero.Np, aero.Tp, omega, settings.v_inf, settings.observer,
+                                      air=air, observer_moves_with_rotor=moves, check="nan")
+    last = slice(-settings.steps_per_revolution, None)  # pragma: no cover - the lattice
+    return _acoustics.unsteady_rotor_oaspl(rotor, aero.Np[last], aero.Tp[last], omega, settings.v_inf,
+                                           settings.observer, air=air, observer_moves_with_rotor=moves,
+                                           check="nan")
 
 
 def derived_outputs(design: Design, settings: CaseSettings, thrust, torque, oaspl,
@@ -298,7 +323,6 @@ class DesignProblem:
         # function returns it from the same forward pass, undifferentiated, for the reports
         self._with_oaspl = settings.acoustic
         self._report_oaspl = settings.track_oaspl and acoustics_available()
-        self._oaspl_fn = None
         self._lower_phys, self._span_phys = _physical_bounds(settings)
         self._cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
         self._initial_design = initial_design if initial_design is not None else load_initial_design(settings)
@@ -306,8 +330,14 @@ class DesignProblem:
         # resolved before compilation so that a bad reference fails fast
         self._x_reference = (None if settings.reference_design is None else self._scaled_within_bounds(
             _design_from_source(settings.reference_design, settings, "reference_design"), "reference_design"))
+        # the reported OASPL (not a constraint) is taken in the model's own pass on the lattice
+        # (a second lattice run would cost seconds) and on demand in evaluate() with the BEMT
+        # (the optimizer's calls never need it; a BEMT run costs microseconds)
+        self._oaspl_in_pass = self._report_oaspl and not self._with_oaspl and settings.model != "bemt"
         self._outputs_and_jacobian = _compiled_outputs_and_jacobian(settings, self._with_oaspl,
-                                                                    self._report_oaspl)
+                                                                    self._oaspl_in_pass)
+        self._values = _compiled_values(settings, self._with_oaspl, self._oaspl_in_pass)
+        self._num_primary = 3 if self._with_oaspl else 2
         self._details = None
         self._cache = _Cache()
         self._station_rows = (_compiled_station_concavity(settings)
@@ -414,33 +444,76 @@ class DesignProblem:
         return jnp.stack([out[k] for k in OUTPUT_NAMES])
 
     def _evaluate_cached(self, x, need_jacobian: bool):
+        """(values (7,), jacobian (7, 13) or None) at x through the one-point cache.
+
+        A value-only request at a new x runs the value program (no reverse pass); a Jacobian
+        request runs the full program unless x is cached with its Jacobian. The values first
+        computed at x are kept, so repeated requests at x return identical numbers.
+        ``num_evaluations`` counts the distinct points evaluated, ``num_gradient_evaluations``
+        the Jacobians computed. Raises FloatingPointError (naming x) on non-finite outputs.
+        """
         x = self.check_x(x)
         c = self._cache
-        if c.x is None or not np.array_equal(c.x, x):
-            values, jac, reported_oaspl, primary, d_primary_dz = self._outputs_and_jacobian(jnp.asarray(x))
-            values, jac, reported_oaspl = np.asarray(values), np.asarray(jac), float(reported_oaspl)
-            if not np.all(np.isfinite(values)) or not np.all(np.isfinite(jac)):
-                raise FloatingPointError(f"non-finite model output at x = {x.tolist()}: {values} (a NaN "
-                                         "OASPL means an invalid acoustic evaluation: a source moving "
-                                         "supersonically toward the microphone, Mr >= 1, or an observer "
-                                         "window outside the source samples)")
-            if self._report_oaspl and not self._with_oaspl and not np.isfinite(reported_oaspl):
-                raise FloatingPointError(f"non-finite OASPL at x = {x.tolist()} (supersonic source, "
-                                         "Mr >= 1, or an observer window outside the source samples)")
-            station_g = station_dg = None
-            if self._station_rows is not None:
-                station_g, station_dg = (np.asarray(a) for a in self._station_rows(jnp.asarray(x)))
-            self._cache = _Cache(x.copy(), values, jac, station_g, station_dg, reported_oaspl,
-                                 np.asarray(primary), np.asarray(d_primary_dz))
-            self.num_evaluations += 1
+        same = c.x is not None and np.array_equal(c.x, x)
+        if same and (c.jacobian is not None or not need_jacobian):
+            return c.values, c.jacobian
+        if need_jacobian:
+            self._cache = self._full_evaluation(x, c if same else None)
             self.num_gradient_evaluations += 1
+        else:
+            self._cache = self._value_evaluation(x)
+        self.num_evaluations += 0 if same else 1
         return self._cache.values, self._cache.jacobian
+
+    def _value_evaluation(self, x) -> _Cache:
+        """A cache entry with the values at x only: one call of the value program, one
+        transfer of its flat (8,) result (outputs, reported OASPL)."""
+        flat = np.asarray(self._values(x))
+        values = flat[:len(OUTPUT_NAMES)]
+        reported = float(flat[-1]) if self._oaspl_in_pass else None
+        self._raise_if_not_finite(x, values, reported)
+        station_g = None if self._station_rows is None else np.asarray(self._station_rows(x)[0])
+        return _Cache(x.copy(), values, None, station_g, None, reported)
+
+    def _full_evaluation(self, x, cached: _Cache | None) -> _Cache:
+        """A cache entry with values, Jacobian and station derivatives at x: one call of the
+        full program, one transfer of its flat result; ``cached`` (values at x) keeps its
+        values."""
+        flat = np.asarray(self._outputs_and_jacobian(x))
+        n_out, n_x, n_p = len(OUTPUT_NAMES), self.num_variables, self._num_primary
+        parts = np.split(flat, np.cumsum([n_out, n_out * n_x, 1, n_p]))
+        values, jac = parts[0], parts[1].reshape(n_out, n_x)
+        primary, d_primary_dz = parts[3], parts[4].reshape(n_p, -1)
+        reported = float(parts[2][0]) if self._oaspl_in_pass else None
+        self._raise_if_not_finite(x, values, reported, jac)
+        if cached is not None:
+            values, reported = cached.values, cached.reported_oaspl
+        station_g = station_dg = None
+        if self._station_rows is not None:
+            station_g, station_dg = (np.asarray(a) for a in self._station_rows(x))
+        return _Cache(x.copy(), values, jac, station_g, station_dg, reported, primary, d_primary_dz)
+
+    @staticmethod
+    def _raise_if_not_finite(x, values, reported=None, jac=None):
+        if not np.all(np.isfinite(values)) or (jac is not None and not np.all(np.isfinite(jac))):
+            raise FloatingPointError(f"non-finite model output at x = {x.tolist()}: {values} (a NaN "
+                                     "OASPL means an invalid acoustic evaluation: a source moving "
+                                     "supersonically toward the microphone, Mr >= 1, or an observer "
+                                     "window outside the source samples)")
+        if reported is not None and not np.isfinite(reported):
+            raise FloatingPointError(f"non-finite OASPL at x = {x.tolist()} (supersonic source, "
+                                     "Mr >= 1, or an observer window outside the source samples)")
 
     def _outputs(self, x):
         return self._evaluate_cached(x, need_jacobian=False)[0]
 
     # ---- objective and constraints -----------------------------------------------------
     def _assemble(self, values, jac, station_g=None, station_dg=None):
+        """(f, g, df, dg) from the outputs (7,) and their Jacobian (7, 13); with ``jac``
+        None, (f, g) only (df, dg None)."""
+        if jac is None:
+            f, g, _, _ = self._assemble(values, np.zeros((len(values), self.num_variables)), station_g)
+            return f, g, None, None
         v = dict(zip(OUTPUT_NAMES, values))
         j = dict(zip(OUTPUT_NAMES, jac))
         f, df = -v["efficiency"], -j["efficiency"]
@@ -470,7 +543,7 @@ class DesignProblem:
         when ``gradients`` is False. Feasible: g == 0 ("eq"), g <= 0 ("ineq")."""
         values, jac = self._evaluate_cached(x, need_jacobian=gradients)
         c = self._cache
-        f, g, df, dg = self._assemble(values, jac, c.station_g, c.station_dg)
+        f, g, df, dg = self._assemble(values, jac if gradients else None, c.station_g, c.station_dg)
         return (f, g, df, dg) if gradients else (f, g, None, None)
 
     def one_sided_gradients(self, x, index: int, sign: float, eps: float = 1e-8):
@@ -532,14 +605,24 @@ class DesignProblem:
         values, _ = self._evaluate_cached(x, need_jacobian=False)
         out = dict(zip(OUTPUT_NAMES, values.tolist()))
         if not self._with_oaspl:
-            out["oaspl"] = self._cache.reported_oaspl if self._report_oaspl else None
+            out["oaspl"] = self._reported_oaspl(x) if self._report_oaspl else None
         design = self.design_from_x(x)
         c = self._cache
-        f, g, _, _ = self._assemble(values, np.zeros((len(values), self.num_variables)), c.station_g)
+        f, g, _, _ = self._assemble(values, None, c.station_g)
         out.update(rpm=float(omega_to_rpm(design.omega)), omega=float(design.omega),
                    chord_cp=np.asarray(design.chord_cp).tolist(), twist_cp=np.asarray(design.twist_cp).tolist(),
                    objective=f, constraints=dict(zip(self.constraint_names, g.tolist())))
         return out
+
+    def _reported_oaspl(self, x) -> float:
+        """OASPL [dB] of the reports at the cached x when it is not a constraint: from the
+        model's pass (lattice) or computed now and cached (BEMT). Raises FloatingPointError
+        when it is not finite."""
+        c = self._cache
+        if c.reported_oaspl is None:
+            c.reported_oaspl = self.oaspl(c.x)
+            self._raise_if_not_finite(c.x, c.values, c.reported_oaspl)
+        return c.reported_oaspl
 
     def progress_report(self, x) -> dict:
         """What each optimizer history record stores and each progress line prints at x: rpm,
@@ -552,10 +635,7 @@ class DesignProblem:
         """OASPL [dB] at the case's microphone for design x (forward only, compiled once)."""
         if not acoustics_available():
             raise ValueError("oaspl needs proprotor_jax.acoustics, which is not available")
-        if self._oaspl_fn is None:
-            self._oaspl_fn = jax.jit(lambda xx: analyze(self._design_traced(xx), self.settings,
-                                                        with_oaspl=True)["oaspl"])
-        return float(self._oaspl_fn(jnp.asarray(self.check_x(x))))
+        return float(_compiled_oaspl(self.settings)(self.check_x(x)))
 
     def details(self, x) -> dict:
         """Per-station distributions (radii, chord, twist, Np, Tp, alpha, cl, cd, ...) at x.
@@ -624,9 +704,11 @@ def _chained_jacobian(x, primary, d_primary_dz, settings: CaseSettings, with_oas
 
 @functools.lru_cache(maxsize=32)
 def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool, report_oaspl: bool):
-    """The one compiled function of a case: x -> (outputs (7,), d outputs / dx (7, 13),
-    reported OASPL [dB] (NaN unless ``report_oaspl`` and not ``with_oaspl``), primary outputs
-    (n_primary,), their derivatives with respect to the station inputs (n_primary, 1 + 2 n)).
+    """The full compiled function of a case: x (13,) -> one flat float64 array, the
+    concatenation of outputs (7,), d outputs / dx (7, 13) row-major, reported OASPL [dB] (1,)
+    (NaN unless ``report_oaspl`` and not ``with_oaspl``), primary outputs (n_primary,) and
+    their derivatives with respect to the station inputs (n_primary, 1 + 2 n) row-major
+    (n_primary = 3 with ``with_oaspl``, else 2). One array: one transfer to the host.
 
     Cached by the (frozen, hashable) settings, so every DesignProblem of the same case in a
     process shares one compilation. One forward pass of the model and one vectorized reverse
@@ -651,13 +733,70 @@ def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool, rep
 
     def outputs_and_jacobian(x):
         z = station_inputs(design_from_scaled(x, settings), settings)
-        primary, vjp, oaspl = jax.vjp(primary_of_stations, z, has_aux=True)
-        d_primary_dz = jax.vmap(vjp)(jnp.eye(primary.shape[0]))[0]  # (n_primary, 1 + 2 n)
+        if with_oaspl and settings.model == "bemt":
+            primary, d_primary_dz = _bemt_noise_station_derivatives(z, settings)
+            oaspl = primary[2]
+        else:
+            primary, vjp, oaspl = jax.vjp(primary_of_stations, z, has_aux=True)
+            d_primary_dz = jax.vmap(vjp)(jnp.eye(primary.shape[0]))[0]  # (n_primary, 1 + 2 n)
         values, jac = _chained_jacobian(x, primary, d_primary_dz, settings, with_oaspl)
         reported_oaspl = oaspl if reported else jnp.full((), jnp.nan)
-        return values, jac, reported_oaspl, primary, d_primary_dz
+        return jnp.concatenate([values, jac.ravel(), reported_oaspl[None], primary, d_primary_dz.ravel()])
 
     return jax.jit(outputs_and_jacobian)
+
+
+def _bemt_noise_station_derivatives(z, settings: CaseSettings):
+    """(thrust, torque, noise) (3,) and their derivatives with respect to the station inputs
+    z (3, 1 + 2 n), BEMT with a noise constraint. The acoustics is reversed once, with the one
+    cotangent of the noise (a reverse pass of the whole chain per output would push the zero
+    cotangents of thrust and torque through it too); its derivatives with respect to the BEMT
+    solution then join the thrust and torque cotangents in one vectorized reverse pass of the
+    BEMT (three cotangents of the cheap part)."""
+    def aero(zz):
+        rotor, omega = _rotor_from_station_inputs(zz, settings)
+        sol = rotor_aerodynamics(rotor, omega, settings)["aero"]
+        solution, rest = eqx.partition(sol, eqx.is_inexact_array)
+        return (jnp.stack([sol.thrust, sol.torque]), solution), rest
+
+    (thrust_torque, solution), aero_vjp, rest = jax.vjp(aero, z, has_aux=True)
+
+    def noise(zz, sol_float):
+        rotor, omega = _rotor_from_station_inputs(zz, settings)
+        return rotor_noise(rotor, omega, settings, eqx.combine(sol_float, rest))
+
+    level, noise_vjp = jax.vjp(noise, z, solution)
+    dnoise_dz, dnoise_dsol = noise_vjp(jnp.ones_like(level))
+    rows = jnp.eye(3, 2)  # thrust, torque, noise cotangents of (thrust, torque)
+    sol_rows = jax.tree.map(lambda d: jnp.stack([jnp.zeros_like(d), jnp.zeros_like(d), d]), dnoise_dsol)
+    dz = jax.vmap(aero_vjp)((rows, sol_rows))[0]
+    return jnp.concatenate([thrust_torque, level[None]]), dz.at[2].add(dnoise_dz)
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_oaspl(settings: CaseSettings):
+    """jit(x (13,) -> the case's noise metric [dB], forward only): the reported OASPL of a
+    BEMT case, shared by every DesignProblem of the case in a process."""
+    return jax.jit(lambda x: analyze(design_from_scaled(x, settings), settings, with_oaspl=True)["oaspl"])
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_values(settings: CaseSettings, with_oaspl: bool, report_oaspl: bool):
+    """The value-only compiled function of a case: x (13,) -> (8,) float64, the outputs
+    (OUTPUT_NAMES) then the reported OASPL [dB] (NaN unless ``report_oaspl`` and not
+    ``with_oaspl``). The forward pass of :func:`_compiled_outputs_and_jacobian` without its
+    reverse pass: what a line search's trial points need."""
+    reported = report_oaspl and not with_oaspl
+
+    def values(x):
+        design = design_from_scaled(x, settings)
+        model = aerodynamics_and_noise(design, settings, with_oaspl=with_oaspl or reported)
+        oaspl = model["oaspl"] if with_oaspl else jnp.zeros(())
+        out = derived_outputs(design, settings, model["thrust"], model["torque"], oaspl)
+        reported_oaspl = model["oaspl"] if reported else jnp.full((), jnp.nan)
+        return jnp.stack([out[k] for k in OUTPUT_NAMES] + [reported_oaspl])
+
+    return jax.jit(values)
 
 
 @functools.lru_cache(maxsize=32)

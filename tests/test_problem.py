@@ -141,16 +141,24 @@ def test_one_compilation_serves_many_points(case1):
     assert case1._outputs_and_jacobian._cache_size() == max(before, 1)
 
 
-def test_reported_oaspl_comes_from_the_same_evaluation(case1):
-    """Case 1 does not constrain OASPL; its reports take it from the compiled function's
-    forward pass (no second model run). It must equal the separately compiled forward-only
-    OASPL, and the Jacobian must not change by carrying it."""
+def test_reported_oaspl_is_the_acoustics_of_the_design(case1):
+    """Case 1 does not constrain OASPL; its reports compute it on demand (the optimizer's
+    value and Jacobian calls never do). It must be the compact-F1A OASPL of the BEMT loads of
+    the design, computed here through the public API, and the Jacobian must not change by
+    tracking it."""
     x = np.full(13, 0.45)
     n0 = case1.num_evaluations
     reported = case1.evaluate(x)["oaspl"]
     assert case1.num_evaluations == n0 + 1
-    assert np.isfinite(reported) and 60.0 < reported < 120.0
-    assert abs(reported - case1.oaspl(x)) < 1e-9
+    s = case1.settings
+    rotor = pj.rotor_from_design(case1.design_from_x(x), num_stations=s.num_stations)
+    air = pj.Atmosphere(s.density, s.speed_of_sound, s.viscosity)
+    omega = case1.design_from_x(x).omega
+    sol = pj.bemt.solve(rotor, v_inf=s.v_inf, omega=omega, air=air)
+    direct = pj.acoustics.rotor_oaspl(rotor, sol.Np, sol.Tp, omega, s.v_inf, s.observer, air=air,
+                                      observer_moves_with_rotor=s.observer_moves_with_rotor)
+    assert 60.0 < reported < 120.0
+    assert abs(reported - float(direct)) < 1e-9
     quiet = DesignProblem(CaseSettings(name="quiet", track_oaspl=False))
     assert quiet.evaluate(x)["oaspl"] is None
     np.testing.assert_allclose(quiet.objective_and_constraints(x)[2], case1.objective_and_constraints(x)[2],
