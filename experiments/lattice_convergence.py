@@ -22,7 +22,6 @@ import pathlib
 import time
 
 import equinox as eqx
-import numpy as np
 
 import proprotor_jax as pj
 from proprotor_jax.problem import case_settings
