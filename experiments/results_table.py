@@ -3,7 +3,7 @@
 Prints a Markdown table, per case: rpm, efficiency, thrust and OASPL before -> after, the active
 constraints, the KKT measures (stationarity of the scaled problem, feasibility), iterations,
 function / gradient evaluations, optimizer wall time, and what the reference study reported
-(problem.md gives no tables, only qualitative results). Cases without a committed result are
+(the study gives no tables, only qualitative results). Cases without a committed result are
 listed as "not run"; a case with a history but no result yet shows its first .. latest iterate
 as "unfinished".
 
@@ -23,13 +23,15 @@ import pathlib
 EXPERIMENTS = pathlib.Path(__file__).resolve().parent
 README = EXPERIMENTS.parent / "README.md"
 START, END = "<!-- results-table:start -->", "<!-- results-table:end -->"
-CASES = ("case1", "case1_noise", "case2", "case2_auglag", "case3", "case4", "case5", "case6")
-# what the study reported (../shared/docs/problem.md, "What the reference study reported")
+CASES = ("case1", "case1_noise", "case1_total_noise", "case1_total_noise_10db", "case2", "case3", "case4",
+         "case5", "case6")
+# what the study reported (qualitative; docs/theory.md §6 states the problem)
 STUDY = {
     "case1": "rpm lowered, twist up ~uniformly, chord at its lower bound at hub and tip; ~350 SNOPT iterations",
     "case1_noise": "(not in the study: case 1 with the -4 dB OASPL limit)",
+    "case1_total_noise": "(not in the study: case 5's constraints on the BEMT, tonal + broadband dBA <= baseline - 4 dB)",
+    "case1_total_noise_10db": "(not in the study: as case1_total_noise with the limit 10 dB below the baseline)",
     "case2": "rpm ~5000, twist up, non-smooth chord/twist with a dip; not optimal after 1000 iterations",
-    "case2_auglag": "(not in the study: case 2 with the augmented Lagrangian, side by side)",
     "case3": "same UVLM-preferred design as case 2 (rpm ~4100)",
     "case4": "concavity constraints active, wiggles removed",
     "case5": "rpm fell less than expected (blamed on FD gradients)",
@@ -96,7 +98,9 @@ def table() -> str:
             "|---|---|---|---|---|---|---|---|---|---|---|---|")
     note = ("\nx0 is the rpm, x1-x6 the chord and x7-x12 the twist control points (hub to tip); "
             "stationarity is the KKT measure of the bound-scaled problem (tolerance 1e-6), "
-            "feasibility the largest constraint violation. Machine: the 2-core CPU development machine.")
+            "feasibility the largest constraint violation. Wall time: optimizer time on the 2-core CPU "
+            "development machine, which ran other jobs beside the vortex-lattice cases (they took 2-4 "
+            "times longer than on a quiet machine).")
     return head + "\n" + "\n".join(row(c) for c in CASES) + "\n" + note
 
 
