@@ -1,8 +1,9 @@
 """What one evaluation costs the optimizer in case 1: value-only and value + Jacobian calls of
 ``DesignProblem.objective_and_constraints`` at fresh points, beside the BEMT alone.
 
-Rows, all measured in one process and interleaved (one call of each kind per round, so a change
-of the machine's load hits every row alike):
+Rows, all measured in one run and interleaved (one call of each kind per round, in a random
+order drawn anew each round, so a change of the machine's load, or what ran just before a
+call, hits every row alike):
 
 * case1, case1_noise: ``objective_and_constraints(x, gradients=False)`` (what a line search's
   trial point costs) and ``objective_and_constraints(x)`` (value + Jacobian), each at a new x
@@ -50,6 +51,16 @@ def _uptime() -> str:
     except (OSError, subprocess.SubprocessError):
         load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
         return f"load average {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}"
+
+
+def _timed(call):
+    """call as a callable returning its own wall time [s]."""
+    def run():
+        t0 = time.perf_counter()
+        call()
+        return time.perf_counter() - t0
+
+    return run
 
 
 def case_calls(case: str, rng):
@@ -161,13 +172,15 @@ def main():
     if not args.ccblade_python:
         print("CCBlade: not run (no --ccblade-python; WISDEM is not installed in this environment)")
     samples = {name: [] for name in list(calls) + list(served)}
+    timed = {**{name: _timed(call) for name, call in calls.items()}, **served}
+    names = list(timed)
+    order = np.random.default_rng(1)
     for _ in range(args.rounds):
-        for name, call in calls.items():
-            t0 = time.perf_counter()
-            call()
-            samples[name].append(time.perf_counter() - t0)
-        for name, call in served.items():
-            samples[name].append(call())
+        # a new order each round: what runs before a call (a heavy program that leaves the
+        # caches cold, an idle wait on CCBlade after which the thread pool wakes up) changes
+        # from round to round, the same for every row
+        for i in order.permutation(len(names)):
+            samples[names[i]].append(timed[names[i]]())
     times = {name: (float(np.min(s)), float(np.median(s))) for name, s in samples.items()}
     print(f"after: {_uptime()}")
     print("compile + set-up [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in compiles.items()))
