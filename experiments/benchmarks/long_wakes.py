@@ -145,7 +145,7 @@ def write_outputs(out, header, rows):
 def summary(rows, short=3):
     """Markdown lines: per condition and wake, the cost of the longest run against the full
     wake at ``short`` revolutions (same run, same load) and the loads against the full wake at
-    the longest run's revolutions."""
+    the longest run's revolutions ("-" where that run is not in ``rows``)."""
     lines = ["", f"Cost of the longest run against the full wake at {short} revolutions; loads against the "
              "full wake at the same revolutions:", "",
              "| condition | stations x chordwise | revolutions | wake rows kept | forward / forward(full, "
@@ -159,13 +159,15 @@ def summary(rows, short=3):
         base = [q for q in rows if q["wake_rows"] is None and q["revolutions"] == short
                 and key(q)[:1] + key(q)[3:] == key(r)[:1] + key(r)[3:]]
         full = [q for q in rows if q["wake_rows"] is None and key(q)[:2] + key(q)[3:] == key(r)[:2] + key(r)[3:]]
-        if not base or not full or r["revolutions"] == short:
+        if not base or r["revolutions"] == short:
             continue
-        b, f = base[0], full[0]
+        b = base[0]
+        dt, dq = ((f"{r['thrust'] / full[0]['thrust'] - 1:+.2%}", f"{r['torque'] / full[0]['torque'] - 1:+.2%}")
+                  if full else ("-", "-"))
         lines.append(f"| {r['condition']} | {r['stations']}x{r['chordwise']} | {r['revolutions']} | "
                      f"{'all' if r['wake_rows'] is None else r['wake_rows']} | {r['forward_s'] / b['forward_s']:.2f} | "
                      f"{fmt(r['value_gradient_s'] / b['value_gradient_s'], '.2f')} | "
-                     f"{r['thrust'] / f['thrust'] - 1:+.2%} | {r['torque'] / f['torque'] - 1:+.2%} |")
+                     f"{dt} | {dq} |")
     return lines
 
 
