@@ -85,6 +85,20 @@ def figure_of_merit(thrust, power, area):
     return float(max(thrust, 0.0) ** 1.5 / np.sqrt(2.0 * AIR.density * area) / power)
 
 
+def bemt_hover(num_stations=20):
+    """The BEMT in hover at the same operating point and corrections (Prandtl-Glauert off):
+    dict of T [N], Q [N m], P [W], FOM over the disk and over the annulus."""
+    design = pj.baseline_design()
+    rotor = pj.rotor_from_design(design, num_stations=num_stations)
+    sol = pj.bemt.solve(rotor, v_inf=0.0, omega=design.omega, air=AIR, mach_correction=False)
+    thrust, torque = float(sol.thrust), float(sol.torque)
+    power = torque * float(design.omega)
+    tip, hub = float(rotor.tip_radius), float(rotor.hub_radius)
+    return dict(stations=num_stations, thrust=thrust, torque=torque, power=power,
+                fom_disk=figure_of_merit(thrust, power, np.pi * tip**2),
+                fom_annulus=figure_of_merit(thrust, power, np.pi * (tip**2 - hub**2)))
+
+
 def key(row):
     return (row["condition"], row["revolutions"], row["wake_rows"], row["stations"], row["chordwise"],
             row["inviscid"])
@@ -118,9 +132,9 @@ def fmt(x, spec):
     return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
 
 
-def write_outputs(out, header, rows):
+def write_outputs(out, header, rows, bemt=None):
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(dict(header=header, rows=rows), indent=1))
+    (out / "results.json").write_text(json.dumps(dict(header=header, bemt_hover=bemt, rows=rows), indent=1))
     full = {key(r)[:2] + key(r)[3:]: r for r in rows if r["wake_rows"] is None}
     lines = [f"# Long wakes (baseline, 7000 rpm, {SPR} steps per revolution)", "", header, "",
              "| condition | stations x chordwise | corrections | revolutions | wake rows kept | compile fwd [s] | "
@@ -138,6 +152,9 @@ def write_outputs(out, header, rows):
             f"{fmt(r['compile_gradient_s'], '.1f')} | {fmt(r['value_gradient_s'], '.2f')} | {r['thrust']:.3f} | "
             f"{r['torque']:.5f} | {dt} | {dq} | {fmt(r.get('fom_disk'), '.4f')} | "
             f"{fmt(r.get('fom_annulus'), '.4f')} | {fmt(r.get('efficiency'), '.4f')} | {r['load_average']:.1f} |")
+    if bemt is not None:
+        lines += ["", f"BEMT in hover ({bemt['stations']} stations, the same corrections): T {bemt['thrust']:.3f} N, "
+                  f"Q {bemt['torque']:.5f} N m, FOM {bemt['fom_disk']:.4f} (disk), {bemt['fom_annulus']:.4f} (annulus)"]
     (out / "table.md").write_text("\n".join(lines + summary(rows)) + "\n")
     plot(out, rows)
 
@@ -248,6 +265,10 @@ def main():
     rows = []
     if (out / "results.json").exists() and not args.no_resume:
         rows = json.loads((out / "results.json").read_text())["rows"]
+    bemt = bemt_hover() if "hover" in args.conditions else None
+    if bemt is not None:
+        print(f"BEMT hover: T {bemt['thrust']:.3f} N  Q {bemt['torque']:.5f} N m  FOM {bemt['fom_disk']:.4f} (disk)",
+              flush=True)
     done = {key(r): r for r in rows}
     for cond, nrev, keep, n, m, inviscid, grad in plan(args):
         k = (cond, nrev, keep, n, m, inviscid)
@@ -256,11 +277,12 @@ def main():
         row = run_one(cond, nrev, keep, n, m, inviscid, done[k] if grad else None)
         rows = [r for r in rows if key(r) != k] + [row]
         done[k] = row
-        write_outputs(out, header, rows)
+        write_outputs(out, header, rows, bemt)
         what = (f"value+grad {row['value_gradient_s']:7.2f} s (compile {row['compile_gradient_s']:.1f})" if grad
                 else f"forward {row['forward_s']:7.2f} s (compile {row['compile_forward_s']:.1f})")
         print(f"{cond:6} {n}x{m} {nrev:3d} rev  wake {'full' if keep is None else keep:>4}  {what}  "
               f"T {row['thrust']:8.3f} N  Q {row['torque']:.5f} N m  load {os.getloadavg()[0]:.1f}", flush=True)
+    write_outputs(out, header, rows, bemt)
 
 
 if __name__ == "__main__":
