@@ -323,7 +323,8 @@ class _ScipyPass:
             idx = [i for i, k in enumerate(prob.constraint_kinds) if k == kind]
             if idx:
                 out.append({"type": kind,
-                            "fun": lambda x, idx=idx, sign=sign: sign * prob.objective_and_constraints(x)[1][idx],
+                            "fun": lambda x, idx=idx, sign=sign: sign * prob.objective_and_constraints(
+                                x, gradients=False)[1][idx],
                             "jac": lambda x, idx=idx, sign=sign: sign * prob.objective_and_constraints(x)[3][idx]})
         return out
 
