@@ -85,3 +85,21 @@ def case1_problem():
     from proprotor_jax.problem import DesignProblem
 
     return DesignProblem.from_case("case1")
+
+
+class WithoutControlPoints:
+    """The members of an OptimizationProblem that a test problem without spline control points
+    shares: x passes through as floats, no control-point groups or bends, and no one-sided
+    gradients (the tie check never asks for them without groups)."""
+
+    def check_x(self, x):
+        return np.asarray(x, float)
+
+    def control_point_groups(self):
+        return []
+
+    def control_point_bends(self):
+        return []
+
+    def one_sided_gradients(self, x, index, sign, eps=1e-8):
+        raise NotImplementedError("no control points")

@@ -6,11 +6,12 @@ import json
 
 import numpy as np
 import pytest
+from conftest import WithoutControlPoints
 
 import proprotor_jax as pj
 
 
-class QuadraticProblem:
+class QuadraticProblem(WithoutControlPoints):
     """min (x0 - 2)^2 + (x1 - 0.3)^2 + (x2 - 0.5)^2 over [0, 1]^3
     s.t. x1 + x2 - 0.6 = 0 and x2 - x1 <= 0.
 
@@ -39,20 +40,8 @@ class QuadraticProblem:
     def initial_point(self):
         return np.array([0.1, 0.9, 0.1])
 
-    def check_x(self, x):
-        return np.asarray(x, float)
-
     def progress_report(self, x):
         return {"x0": float(x[0])}
-
-    def control_point_groups(self):
-        return []
-
-    def control_point_bends(self):
-        return []
-
-    def one_sided_gradients(self, x, index, sign, eps=1e-8):
-        raise NotImplementedError("no control points")
 
 
 class Crash(RuntimeError):

@@ -55,7 +55,8 @@ def test_analytic_test_problems_satisfy_it():
 
 
 def test_a_problem_lacking_members_is_refused_by_name():
-    del_check = type("NoCheck", (), {k: v for k, v in vars(QuadraticProblem).items() if k != "check_x"})
+    members = {k: v for c in reversed(QuadraticProblem.__mro__) for k, v in vars(c).items()}
+    del_check = type("NoCheck", (), {k: v for k, v in members.items() if k != "check_x"})
     with pytest.raises(ValueError, match=r"prob: a NoCheck is not an OptimizationProblem; it lacks \['check_x'\]"):
         pj.optimize(del_check(), progress=False)
     bare = type("Bare", (), {"bounds": (np.zeros(2), np.ones(2))})

@@ -7,12 +7,13 @@ gradient points of an independent scipy run (same problem, same start), and must
 what the callback alone would have recorded."""
 
 import numpy as np
+from conftest import WithoutControlPoints
 from scipy.optimize import minimize
 
 import proprotor_jax as pj
 
 
-class RosenbrockOnACircle:
+class RosenbrockOnACircle(WithoutControlPoints):
     """min sum 100 (x_{i+1} - x_i^2)^2 + (1 - x_i)^2 over [-2, 2]^4 s.t. |x|^2 = 2.5:
     a curved valley and a curved constraint, so full SQP steps are often rejected."""
 
@@ -38,24 +39,12 @@ class RosenbrockOnACircle:
         f, g, df, dg = self.parts(x)
         return (f, g, df, dg) if gradients else (f, g, None, None)
 
-    # the rest of what an OptimizationProblem has: no spline control points here
+    # the rest of what an OptimizationProblem has (no spline control points: the mixin)
     def initial_point(self):
         return X0.copy()
 
-    def check_x(self, x):
-        return np.asarray(x, float)
-
     def progress_report(self, x):
         return {"radius": float(np.linalg.norm(x))}
-
-    def control_point_groups(self):
-        return []
-
-    def control_point_bends(self):
-        return []
-
-    def one_sided_gradients(self, x, index, sign, eps=1e-8):
-        raise NotImplementedError("no control points")
 
 
 X0 = np.array([-1.2, 1.0, -0.5, 0.8])
