@@ -37,8 +37,7 @@ NUM_AZIMUTHS = 36
 
 
 def committed_design(label: str) -> pj.Design:
-    final = json.loads((ROOT / "results" / label / "result.json").read_text())["final"]
-    return pj.Design(pj.rpm_to_omega(final["rpm"]), final["chord_cp"], final["twist_cp"])
+    return problem.design_from_result(ROOT / "results" / label / "result.json")
 
 
 def ring_of_observers(microphone, num_azimuths: int):

@@ -24,7 +24,7 @@ import time
 import equinox as eqx
 
 import proprotor_jax as pj
-from proprotor_jax.problem import case_settings
+from proprotor_jax.problem import case_settings, design_from_result
 
 ROOT = pathlib.Path(__file__).resolve().parent
 SETTINGS = dict(num_stations=20, num_chord=8, num_revolutions=3, steps_per_revolution=20)
@@ -40,8 +40,7 @@ REFINEMENTS = {
 def design_of(label: str) -> pj.Design:
     if label == "baseline":
         return pj.baseline_design()
-    final = json.loads((ROOT / "results" / label / "result.json").read_text())["final"]
-    return pj.Design(pj.rpm_to_omega(final["rpm"]), final["chord_cp"], final["twist_cp"])
+    return design_from_result(ROOT / "results" / label / "result.json")
 
 
 @eqx.filter_jit

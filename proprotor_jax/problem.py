@@ -829,6 +829,19 @@ def _design_from_source(source: str, settings: CaseSettings, argument: str) -> D
     path = pathlib.Path(source)
     if not path.is_file():
         raise ValueError(f"{argument}: no result file at {str(path)!r}")
+    return design_from_result(path)
+
+
+def design_from_result(path) -> Design:
+    """The ``final`` design (rpm, chord_cp [m], twist_cp [rad]) of a result.json that
+    ``proprotor-jax optimize`` wrote, on the study's control-point radii.
+
+    Raises:
+        ValueError: naming ``path`` when it is not a file.
+    """
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise ValueError(f"path: no result file at {str(path)!r}")
     final = json.loads(path.read_text())["final"]
     return Design(rpm_to_omega(final["rpm"]), final["chord_cp"], final["twist_cp"],
                   TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS))
