@@ -29,7 +29,7 @@ MODULES = [
     ("proprotor_jax.validation", None),
     ("proprotor_jax.spline", None),
     ("proprotor_jax.settings", ["CaseSettings"]),
-    ("proprotor_jax.problem", ["DesignProblem", "analyze", "design_from_scaled", "load_initial_design",
+    ("proprotor_jax.problem", ["DesignProblem", "analyze", "design_from_scaled", "load_initial_design", "design_from_result",
                                "experiments_dir"]),
     ("proprotor_jax.optimizers", None),
     ("proprotor_jax.openmdao", None),
@@ -92,6 +92,9 @@ def document(module_name: str, names):
             lines.append("")
         elif callable(obj):
             lines += [f"### `{name}{_signature(obj)}`", "", _block(_doc(obj)), ""]
+        elif inspect.ismodule(obj):
+            # a submodule: its first docstring line, not its repr (which holds a machine path)
+            lines += [f"### module `{obj.__name__}`", "", _doc(obj).split("\n\n")[0], ""]
         else:
             lines += [f"### `{name}`", "", f"constant: `{obj!r}`"[:300], ""]
     return lines
