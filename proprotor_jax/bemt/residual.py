@@ -107,13 +107,29 @@ def uninduced_speed(inp: StationInputs):
     return _sqrt0(inp.vx**2 + inp.vy**2)
 
 
-def evaluate(phi, inp: StationInputs, cfg: Config, outputs: bool = False):
-    """Residual R(phi) (shape of ``phi``) and, with ``outputs=True``, the station outputs.
+class _Section(NamedTuple):
+    """Blade-element quantities of :func:`evaluate` at the trial angles (shapes of ``phi``)."""
 
-    Outputs (propeller convention unless cfg.turbine, then CCBlade's turbine convention):
-    Np, Tp [N/m per blade], a, ap, u, v [m/s] (times the effective loss factor G), phi, alpha
-    [rad], W [m/s], cl, cd, cn, ct, F, G.
-    """
+    phi: jnp.ndarray
+    sphi: jnp.ndarray
+    cphi: jnp.ndarray
+    alpha: jnp.ndarray
+    sigma: jnp.ndarray
+    chord: jnp.ndarray
+    vx: jnp.ndarray
+    vy: jnp.ndarray
+    cl: jnp.ndarray
+    cd: jnp.ndarray
+    cn: jnp.ndarray
+    ct: jnp.ndarray
+    F: jnp.ndarray
+    k: jnp.ndarray
+    kp: jnp.ndarray
+
+
+def _section(phi, inp: StationInputs, cfg: Config) -> _Section:
+    """Angles, section coefficients, loss factor and load factors k, k' at the trial angles
+    ``phi`` ((n,) or (n, m)); station quantities are broadcast against the trailing axes."""
     rotor = inp.rotor
     extra = phi.ndim - 1
 
@@ -154,13 +170,13 @@ def evaluate(phi, inp: StationInputs, cfg: Config, outputs: bool = False):
 
     k = cn * sigma / (4.0 * F * sphi * sphi)
     kp = ct * sigma / (4.0 * F * sphi * cphi)
+    return _Section(phi, sphi, cphi, alpha, sigma, chord, vx, vy, cl, cd, cn, ct, F, k, kp)
 
-    hover = jnp.abs(vx) <= ZERO_SPEED
-    parked = (jnp.abs(vy) <= ZERO_SPEED) & ~hover
-    normal = ~(hover | parked)
 
-    # --- normal operation: momentum / Buhl empirical region ---
-    kk = jnp.where(phi < 0, -k, k)
+def _normal_inductions(sec: _Section, normal):
+    """Normal operation (momentum / Buhl empirical region): the inductions a, a' and the
+    residual, with the singular states (|k - 1|, |k' + 1| <= SINGULAR) set to residual 1."""
+    kk = jnp.where(sec.phi < 0, -sec.k, sec.k)
     sing_k = jnp.abs(kk - 1.0) <= SINGULAR
     momentum = kk >= -2.0 / 3.0
     a_mom = kk / _safe(~sing_k, 1.0 - kk)
@@ -171,20 +187,21 @@ def evaluate(phi, inp: StationInputs, cfg: Config, outputs: bool = False):
     g3 = _safe(~momentum, -2.0 * kk - 7.0 / 9.0)
     a_emp = (g1 + jnp.sqrt(g2)) / g3
     a_n = jnp.where(momentum, a_mom, a_emp)
-    kpp = jnp.where(vx < 0, -kp, kp)
+    kpp = jnp.where(sec.vx < 0, -sec.kp, sec.kp)
     sing_kp = jnp.abs(kpp + 1.0) <= SINGULAR
     ap_n = kpp / _safe(~sing_kp, 1.0 + kpp)
-    vy_safe = _safe(normal, vy)
-    res_n = sphi / _safe(~sing_k, 1.0 + a_n) - (vx / vy_safe) * cphi / _safe(~sing_kp, 1.0 - ap_n)
+    vy_safe = _safe(normal, sec.vy)
+    res_n = (sec.sphi / _safe(~sing_k, 1.0 + a_n)
+             - (sec.vx / vy_safe) * sec.cphi / _safe(~sing_kp, 1.0 - ap_n))
     res_n = jnp.where(sing_k | sing_kp, 1.0, res_n)
+    return a_n, ap_n, res_n
 
-    # --- hover and parked rotor ---
-    res_h = jnp.sign(phi) - k
-    res_p = jnp.sign(vx) + kp
-    res = jnp.where(hover, res_h, jnp.where(parked, res_p, res_n))
-    if not outputs:
-        return res
 
+def _station_outputs(sec: _Section, air: Atmosphere, a_n, ap_n, hover, parked, turbine: bool):
+    """The station outputs of :func:`evaluate` (a dict; see there) at a root."""
+    phi, sphi, cphi, vx, vy = sec.phi, sec.sphi, sec.cphi, sec.vx, sec.vy
+    cn, ct, F, sigma = sec.cn, sec.ct, sec.F, sec.sigma
+    normal = ~(hover | parked)
     zero = jnp.zeros_like(phi)
     a = jnp.where(normal, a_n, zero)
     ap = jnp.where(normal, ap_n, zero)
@@ -197,8 +214,8 @@ def evaluate(phi, inp: StationInputs, cfg: Config, outputs: bool = False):
     w2 = (vx + u) ** 2 + (vy - v) ** 2
     W = _sqrt0(w2)
     q = 0.5 * air.density * w2
-    Np = cn * q * chord
-    Tp = ct * q * chord
+    Np = cn * q * sec.chord
+    Tp = ct * q * sec.chord
 
     # Effective loss factor G for the induced velocities: 4 a (1 + a) F = 4 aG (1 + aG), written
     # as G = 2 F (1 + a) / (1 + sqrt(1 + 4 a (1 + a) F)) (no 0/0 at a = 0)
@@ -208,12 +225,33 @@ def evaluate(phi, inp: StationInputs, cfg: Config, outputs: bool = False):
     u = u * G
     v = v * G
 
-    out = dict(Np=Np, Tp=Tp, a=a, ap=ap, u=u, v=v, phi=phi, alpha=alpha, W=W, cl=cl, cd=cd,
-               cn=cn, ct=ct, F=F, G=G)
-    if cfg.turbine:
+    out = dict(Np=Np, Tp=Tp, a=a, ap=ap, u=u, v=v, phi=phi, alpha=sec.alpha, W=W, cl=sec.cl,
+               cd=sec.cd, cn=cn, ct=ct, F=F, G=G)
+    if turbine:
         for name in ("Np", "Tp", "a", "ap", "u", "v", "alpha", "cl", "cn", "ct"):
             out[name] = -out[name]
-    return res, out
+    return out
+
+
+def evaluate(phi, inp: StationInputs, cfg: Config, outputs: bool = False):
+    """Residual R(phi) (shape of ``phi``) and, with ``outputs=True``, the station outputs.
+
+    Outputs (propeller convention unless cfg.turbine, then CCBlade's turbine convention):
+    Np, Tp [N/m per blade], a, ap, u, v [m/s] (times the effective loss factor G), phi, alpha
+    [rad], W [m/s], cl, cd, cn, ct, F, G.
+    """
+    sec = _section(phi, inp, cfg)
+    hover = jnp.abs(sec.vx) <= ZERO_SPEED
+    parked = (jnp.abs(sec.vy) <= ZERO_SPEED) & ~hover
+    normal = ~(hover | parked)
+    a_n, ap_n, res_n = _normal_inductions(sec, normal)
+    # hover and parked rotor
+    res_h = jnp.sign(phi) - sec.k
+    res_p = jnp.sign(sec.vx) + sec.kp
+    res = jnp.where(hover, res_h, jnp.where(parked, res_p, res_n))
+    if not outputs:
+        return res
+    return res, _station_outputs(sec, inp.air, a_n, ap_n, hover, parked, cfg.turbine)
 
 
 __all__ = ["Config", "StationInputs", "evaluate", "uninduced_speed", "ZERO_SPEED"]
