@@ -24,7 +24,7 @@ EXPERIMENTS = pathlib.Path(__file__).resolve().parent
 README = EXPERIMENTS.parent / "README.md"
 START, END = "<!-- results-table:start -->", "<!-- results-table:end -->"
 CASES = ("case1", "case1_noise", "case1_total_noise", "case1_total_noise_10db", "case2", "case3", "case4",
-         "case5", "case6")
+         "case5", "case5_total_noise", "case5_total_noise_10db", "case6")
 # what the study reported (qualitative; docs/theory.md §6 states the problem)
 STUDY = {
     "case1": "rpm lowered, twist up ~uniformly, chord at its lower bound at hub and tip; ~350 SNOPT iterations",
@@ -35,6 +35,8 @@ STUDY = {
     "case3": "same UVLM-preferred design as case 2 (rpm ~4100)",
     "case4": "concavity constraints active, wiggles removed",
     "case5": "rpm fell less than expected (blamed on FD gradients)",
+    "case5_total_noise": "(not in the study: case 5 with tonal + broadband dBA <= baseline - 4 dB; warm start at case 5)",
+    "case5_total_noise_10db": "(not in the study: as case5_total_noise with the limit 10 dB below the baseline)",
     "case6": "like case 4, rpm ~4200, chord up mid-blade",
 }
 
@@ -93,12 +95,13 @@ def row(case: str) -> str:
 
 
 def table() -> str:
-    head = ("| case | status | rpm | efficiency | thrust [N] | OASPL [dB] | active constraints and bounds "
+    head = ("| case | status | rpm | efficiency | thrust [N] | noise [dB] | active constraints and bounds "
             "| stationarity / feasibility | iterations | evaluations (f / grad) | wall time | study reported |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|---|")
     note = ("\nx0 is the rpm, x1-x6 the chord and x7-x12 the twist control points (hub to tip); "
             "stationarity is the KKT measure of the bound-scaled problem (tolerance 1e-6), "
-            "feasibility the largest constraint violation. Wall time: optimizer time on the 2-core CPU "
+            "feasibility the largest constraint violation. Noise: the tonal OASPL [dB] at the study microphone, "
+            "for the *_total_noise cases the tonal + broadband A-weighted level [dBA]. Wall time: optimizer time on the 2-core CPU "
             "development machine, which ran other jobs beside the vortex-lattice cases (they took 2-4 "
             "times longer than on a quiet machine).")
     return head + "\n" + "\n".join(row(c) for c in CASES) + "\n" + note

@@ -1,13 +1,16 @@
-"""Tonal and broadband shares of the noise at the committed BEMT optima (study microphone).
+"""Tonal and broadband shares of the noise at the committed total-noise optima (study microphone).
 
-For the initial design and the final designs of experiments/results/{case1, case1_total_noise,
-case1_total_noise_10db}/result.json: BEMT at the case's operating point, then the compact-F1A
-tonal and the BPM broadband noise (tripped, round tip, 32 emission samples: the settings of
-case1_total_noise) in 1/3-octave bands at the study microphone, as OASPL [dB] and dBA.
+For the initial design and the final designs of the committed results of one model,
+experiments/results/{case1, case1_total_noise, case1_total_noise_10db} (BEMT) or {case5,
+case5_total_noise, case5_total_noise_10db} (vortex lattice): the model at the case's operating
+point, then the compact-F1A tonal and the BPM broadband noise (tripped, round tip, 32 emission
+samples: the settings of case1_total_noise / case5_total_noise) in 1/3-octave bands at the study
+microphone, as OASPL [dB] and dBA.
 
-    python experiments/total_noise_breakdown.py [--out experiments/results/case1_total_noise]
+    python experiments/total_noise_breakdown.py [--model bemt|uvlm] [--out DIR]
 
-Writes OUT/breakdown.md and OUT/breakdown.json.
+Writes OUT/breakdown.md and OUT/breakdown.json (default OUT: the model's case*_total_noise
+result folder).
 """
 
 from __future__ import annotations
@@ -21,10 +24,14 @@ import numpy as np
 import proprotor_jax as pj
 from proprotor_jax import design_noise
 from proprotor_jax.geometry import CONTROL_POINT_FRACTIONS, TIP_RADIUS, rpm_to_omega
-from proprotor_jax.problem import case_settings
+from proprotor_jax.problem import case_settings, rotor_aerodynamics
 
 RESULTS = pathlib.Path(__file__).resolve().parent / "results"
-CASES = ("case1", "case1_total_noise", "case1_total_noise_10db")
+CASES = {
+    "bemt": ("case1", "case1_total_noise", "case1_total_noise_10db"),
+    "uvlm": ("case5", "case5_total_noise", "case5_total_noise_10db"),
+}
+MODEL_NAMES = {"bemt": "BEMT", "uvlm": "vortex-lattice"}
 
 
 def design_of(summary):
@@ -36,48 +43,54 @@ def design_of(summary):
 
 
 def breakdown(settings, design):
-    """{component: (OASPL [dB], dBA)} at the settings' microphone for a Design."""
+    """{component: (OASPL [dB], dBA)} at the settings' microphone for a Design, with the
+    settings' model (BEMT, or the lattice over its last revolution)."""
     rotor = pj.rotor_from_design(design, num_stations=settings.num_stations)
     air = pj.Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
-    sol = pj.bemt.solve(rotor, v_inf=settings.v_inf, omega=design.omega, air=air, iterations=40)
-    total = pj.acoustics.bemt_total_noise(
-        rotor,
-        sol,
-        design.omega,
-        settings.v_inf,
-        np.asarray(settings.observer),
-        air,
+    aero = rotor_aerodynamics(rotor, design.omega, settings)["aero"]
+    common = dict(
         observer_moves_with_rotor=settings.observer_moves_with_rotor,
         broadband_options=design_noise.broadband_options(settings),
     )
+    observer = np.asarray(settings.observer)
+    if settings.model == "bemt":
+        total = pj.acoustics.bemt_total_noise(
+            rotor, aero, design.omega, settings.v_inf, observer, air, **common
+        )
+    else:
+        total = pj.acoustics.lattice_total_noise(rotor, aero, observer, air, **common)
     return {k: (float(a), float(b)) for k, (a, b) in total.components().items()}
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--out", default=str(RESULTS / "case1_total_noise"))
+    ap.add_argument("--model", choices=sorted(CASES), default="bemt")
+    ap.add_argument("--out", default=None, help="default: the model's case*_total_noise folder")
     args = ap.parse_args()
-    # the broadband options of case1_total_noise for every design (case 1 has none of its own)
-    settings = case_settings("case1_total_noise")
-    records = {c: json.loads((RESULTS / c / "result.json").read_text()) for c in CASES}
-    rows = {"initial design": breakdown(settings, design_of(records[CASES[0]]["initial"]))}
+    cases = CASES[args.model]
+    # the broadband options of the total-noise case for every design (case 1 and case 5 have
+    # none of their own); the total-noise case's model settings
+    settings = case_settings(cases[1])
+    records = {c: json.loads((RESULTS / c / "result.json").read_text()) for c in cases}
+    rows = {"initial design": breakdown(settings, design_of(records[cases[0]]["initial"]))}
     for case, rec in records.items():
         rows[f"{case} optimum"] = breakdown(settings, design_of(rec["final"]))
-    out = pathlib.Path(args.out)
+    out = pathlib.Path(args.out) if args.out else RESULTS / cases[1]
     out.mkdir(parents=True, exist_ok=True)
     (out / "breakdown.json").write_text(json.dumps(rows, indent=1) + "\n")
     lines = [
-        "# Tonal and broadband noise at the study microphone (BEMT optima)",
+        f"# Tonal and broadband noise at the study microphone ({MODEL_NAMES[args.model]} optima)",
         "",
         (
-            "Generated by `python experiments/total_noise_breakdown.py`. Compact F1A tonal and BPM "
+            f"Generated by `python experiments/total_noise_breakdown.py --model {args.model}`. "
+            "Compact F1A tonal and BPM "
             "broadband (tripped, round tip) in 1/3-octave bands 19.7 Hz - 20.2 kHz."
         ),
         "",
         "| design | rpm | efficiency | tonal dB / dBA | broadband dB / dBA | total dB / dBA |",
         "|---|---|---|---|---|---|",
     ]
-    first = records[CASES[0]]["initial"]
+    first = records[cases[0]]["initial"]
     for name, parts in rows.items():
         rec = first if name == "initial design" else records[name.split()[0]]["final"]
         cells = " | ".join(
