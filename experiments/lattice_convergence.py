@@ -45,9 +45,10 @@ def design_of(label: str) -> pj.Design:
 
 @eqx.filter_jit
 def loads(rotor, omega, v_inf, air, num_chord, num_revolutions, steps_per_revolution, core_scale):
-    sim = pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=omega, air=air, num_chord=num_chord,
-                           num_revolutions=num_revolutions, steps_per_revolution=steps_per_revolution,
-                           core_scale=core_scale, corrections=pj.uvlm.Corrections(prandtl_glauert=False))
+    numerics = pj.uvlm.LatticeNumerics(num_chord=num_chord, num_revolutions=num_revolutions,
+                                       steps_per_revolution=steps_per_revolution, core_scale=core_scale)
+    sim = pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=omega, air=air, numerics=numerics,
+                           corrections=pj.uvlm.Corrections(prandtl_glauert=False))
     return sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution
 
 

@@ -38,9 +38,10 @@ def ours(k, per_cycle):
     w = 2 * k * SPEED / CHORD
     dt = 2 * np.pi / w / per_cycle
     wing = pj.uvlm.Wing.rectangle(span=AR * CHORD, chord=CHORD, incidence=0.0, side=1, num_span=16, num_chord=4)
+    numerics = pj.uvlm.LatticeNumerics(num_steps=CYCLES * per_cycle, dt=dt, free_wake=False, wake_chunks=2)
     sim = eqx.filter_jit(lambda wg: pj.uvlm.simulate(
-        wing=wg, v_inf=SPEED, num_steps=CYCLES * per_cycle, dt=dt, plunge=(H0, w), free_wake=False,
-        corrections=pj.uvlm.Corrections.none(), wake_chunks=2))(wing)
+        wing=wg, v_inf=SPEED, plunge=(H0, w), corrections=pj.uvlm.Corrections.none(),
+        numerics=numerics))(wing)
     t = np.asarray(sim.time)[-per_cycle:]
     return _fit(t, np.asarray(sim.wing_lift_coefficient)[-per_cycle:], w)
 

@@ -72,9 +72,11 @@ def lattice_3d(k, nc, pc, aspect_ratio=20.0, num_span=16, core_radius=None):
     dt = 2 * np.pi / w / pc
     wing = pj.uvlm.Wing.rectangle(span=aspect_ratio * CHORD, chord=CHORD, incidence=0.0, side=1,
                                   num_span=num_span, num_chord=nc, spacing="cosine")
+    numerics = pj.uvlm.LatticeNumerics(num_steps=CYCLES * pc, dt=dt, free_wake=False, wake_chunks=2,
+                                       core_radius=core_radius)
     sim = eqx.filter_jit(lambda wg: pj.uvlm.simulate(
-        wing=wg, v_inf=SPEED, num_steps=CYCLES * pc, dt=dt, plunge=(H0, w), free_wake=False,
-        corrections=pj.uvlm.Corrections.none(), wake_chunks=2, core_radius=core_radius))(wing)
+        wing=wg, v_inf=SPEED, plunge=(H0, w), corrections=pj.uvlm.Corrections.none(),
+        numerics=numerics))(wing)
     t = np.asarray(sim.time)[-pc:]
     return fit_harmonic(t, np.asarray(sim.wing_lift_coefficient)[-pc:], w)
 

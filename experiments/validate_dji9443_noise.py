@@ -119,9 +119,7 @@ def run_aero(rotor, camber, rpm, model, revolutions):
         omega=omega,
         air=AIR,
         camber=jnp.asarray(camber),
-        num_revolutions=revolutions,
-        steps_per_revolution=18,
-        num_chord=4,
+        numerics=pj.uvlm.LatticeNumerics(num_revolutions=revolutions, steps_per_revolution=18, num_chord=4),
     )
 
 

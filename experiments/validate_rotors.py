@@ -49,10 +49,11 @@ def thrust_coefficient(thrust, rpm, diameter, air):
     return thrust / (float(air.density) * n**2 * diameter**4)
 
 
-def lattice_run(rotor, camber, rpm, air, v_inf=0.0, incidence=0.0, **kw):
+def lattice_run(rotor, camber, rpm, air, v_inf=0.0, incidence=0.0, **numerics):
+    """The lattice at ``rpm``; ``numerics``: fields of :class:`pj.uvlm.LatticeNumerics`."""
     omega = rpm * 2 * np.pi / 60
     return pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=omega, air=air, camber=jnp.asarray(camber),
-                            incidence=incidence, **kw)
+                            incidence=incidence, numerics=pj.uvlm.LatticeNumerics(**numerics))
 
 
 def last_revolutions_mean(values, steps_per_revolution, revolutions=2):

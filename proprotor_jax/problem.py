@@ -174,10 +174,12 @@ def rotor_aerodynamics(rotor, omega, settings: CaseSettings, details: bool = Fal
 
         # the same compressibility correction as the BEMT: the models are compared like for like
         corrections = uvlm.Corrections(prandtl_glauert=settings.mach_correction)
+        numerics = uvlm.LatticeNumerics(num_revolutions=settings.num_revolutions,
+                                        steps_per_revolution=settings.steps_per_revolution,
+                                        num_chord=settings.num_chordwise_panels,
+                                        wake_velocity=settings.wake_velocity)
         sim = uvlm.simulate(rotor=rotor, wing=_case_wing(settings), v_inf=v_inf, omega=omega, air=air,
-                            corrections=corrections, num_revolutions=settings.num_revolutions,
-                            steps_per_revolution=settings.steps_per_revolution,
-                            num_chord=settings.num_chordwise_panels, wake_velocity=settings.wake_velocity)
+                            corrections=corrections, numerics=numerics)
         last = slice(-settings.steps_per_revolution, None)
         aero = sim
         thrust = jnp.mean(sim.thrust[last])

@@ -47,7 +47,7 @@ DESIGNS = committed_optima()
 @eqx.filter_jit
 def inviscid_lattice(rotor, omega):
     sim = pj.uvlm.simulate(rotor=rotor, v_inf=V, omega=omega, air=AIR,
-                           corrections=pj.uvlm.Corrections.none(), **LATTICE)
+                           corrections=pj.uvlm.Corrections.none(), numerics=pj.uvlm.LatticeNumerics(**LATTICE))
     s = LATTICE["steps_per_revolution"]
     return (sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution,
             sim.rotor_gamma[-s:].mean(axis=(0, 1)))

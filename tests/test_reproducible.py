@@ -119,7 +119,8 @@ def _lattice_value_and_grad():
 
     def thrust(chord):
         sim = pj.uvlm.simulate(rotor=eqx.tree_at(lambda r: r.chord, rotor, chord), v_inf=37.432,
-                               omega=BASE.omega, num_revolutions=2, steps_per_revolution=8)
+                               omega=BASE.omega,
+                               numerics=pj.uvlm.LatticeNumerics(num_revolutions=2, steps_per_revolution=8))
         return sim.mean_thrust_last_revolution
 
     return jax.jit(jax.value_and_grad(thrust)), rotor.chord

@@ -52,9 +52,10 @@ def make_runner(num_stations, num_chord, num_revolutions, steps_per_revolution):
     @eqx.filter_jit
     def run(chord, twist, omega):
         rotor = eqx.tree_at(lambda r: (r.chord, r.twist), template, (chord, twist))
+        numerics = pj.uvlm.LatticeNumerics(num_chord=num_chord, num_revolutions=num_revolutions,
+                                           steps_per_revolution=steps_per_revolution)
         sim = pj.uvlm.simulate(rotor=rotor, v_inf=V, omega=omega, air=AIR,
-                               corrections=pj.uvlm.Corrections.none(), num_chord=num_chord,
-                               num_revolutions=num_revolutions, steps_per_revolution=steps_per_revolution)
+                               corrections=pj.uvlm.Corrections.none(), numerics=numerics)
         return sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution
 
     def evaluate(design):
@@ -107,10 +108,11 @@ def test_default_cores_do_not_depend_on_the_design():
     base = pj.baseline_design()
     wide = pj.Design(base.omega, base.chord_cp * jnp.array([3.0, 2.0, 1.0, 1.0, 1.0, 1.0]), base.twist_cp,
                      base.cp_radii)
-    kw = dict(v_inf=V, omega=base.omega, air=AIR, num_revolutions=1, steps_per_revolution=8, num_chord=2)
+    kw = dict(v_inf=V, omega=base.omega, air=AIR)
+    lattice = dict(num_revolutions=1, steps_per_revolution=8, num_chord=2)
+    given = pj.uvlm.LatticeNumerics(core_radius=WAKE_CORE_PER_TIP_RADIUS * TIP_RADIUS, **lattice)
     for design in (base, wide):
         rotor = pj.rotor_from_design(design, num_stations=6)
-        default = eqx.filter_jit(pj.uvlm.simulate)(rotor=rotor, **kw)
-        explicit = eqx.filter_jit(pj.uvlm.simulate)(rotor=rotor, core_radius=WAKE_CORE_PER_TIP_RADIUS * TIP_RADIUS,
-                                                    **kw)
+        default = eqx.filter_jit(pj.uvlm.simulate)(rotor=rotor, numerics=pj.uvlm.LatticeNumerics(**lattice), **kw)
+        explicit = eqx.filter_jit(pj.uvlm.simulate)(rotor=rotor, numerics=given, **kw)
         np.testing.assert_allclose(np.asarray(default.thrust), np.asarray(explicit.thrust), rtol=1e-13)

@@ -29,12 +29,13 @@ def _case6_wing(num_span=6, num_chord=2):
                                   num_chord=num_chord)
 
 
-def _make(num_stations, revs, spr, **kw):
+def _make(num_stations, revs, spr, wing=None, **numerics):
+    numerics = pj.uvlm.LatticeNumerics(num_revolutions=revs, steps_per_revolution=spr, **numerics)
+
     def f(x):
         d = pj.Design(omega=x[0], chord_cp=x[1:7], twist_cp=x[7:13], cp_radii=BASE.cp_radii)
         rotor = pj.rotor_from_design(d, num_stations=num_stations)
-        sim = pj.uvlm.simulate(rotor=rotor, v_inf=37.432, omega=d.omega, num_revolutions=revs,
-                               steps_per_revolution=spr, **kw)
+        sim = pj.uvlm.simulate(rotor=rotor, wing=wing, v_inf=37.432, omega=d.omega, numerics=numerics)
         return jnp.stack([sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution])
     return f
 
@@ -70,16 +71,16 @@ def test_gradients_coarse_free_wake_with_wing():
            (1e-4, 1e-5, 1e-6))
 
 
-def _make_oaspl(num_stations, revs, spr, **kw):
+def _make_oaspl(num_stations, revs, spr, wing=None, **numerics):
     from proprotor_jax.acoustics import unsteady_rotor_oaspl
 
     air = pj.Atmosphere()
+    numerics = pj.uvlm.LatticeNumerics(num_revolutions=revs, steps_per_revolution=spr, **numerics)
 
     def f(x):
         d = pj.Design(omega=x[0], chord_cp=x[1:7], twist_cp=x[7:13], cp_radii=BASE.cp_radii)
         rotor = pj.rotor_from_design(d, num_stations=num_stations)
-        sim = pj.uvlm.simulate(rotor=rotor, v_inf=37.432, omega=d.omega, air=air, num_revolutions=revs,
-                               steps_per_revolution=spr, **kw)
+        sim = pj.uvlm.simulate(rotor=rotor, wing=wing, v_inf=37.432, omega=d.omega, air=air, numerics=numerics)
         np_t, tp_t = sim.last_revolution_loads()
         return unsteady_rotor_oaspl(rotor, np_t, tp_t, d.omega, 37.432, jnp.asarray(STUDY_MICROPHONE),
                                     air=air, observer_moves_with_rotor=True)

@@ -18,8 +18,10 @@ def _rotor(n):
 
 
 @eqx.filter_jit
-def _run(rotor, wing=None, **kw):
-    return pj.uvlm.simulate(rotor=rotor, wing=wing, v_inf=V, omega=OMEGA, **kw)
+def _run(rotor, wing=None, corrections=None, **numerics):
+    """A run at (V, OMEGA); ``numerics``: fields of :class:`pj.uvlm.LatticeNumerics`."""
+    return pj.uvlm.simulate(rotor=rotor, wing=wing, v_inf=V, omega=OMEGA, corrections=corrections,
+                            numerics=pj.uvlm.LatticeNumerics(**numerics))
 
 
 def test_symmetry_equals_full_blade_set():
@@ -50,7 +52,8 @@ def test_native_kernel_run_equals_jax_kernel_run(monkeypatch):
         if backend == "jax":
             monkeypatch.setattr(pj.uvlm.native, "available", lambda: False)
         runs[backend] = (_run(r, **kw), _run(r, wing, **kw),
-                         eqx.filter_jit(pj.uvlm.simulate)(wing=wing, v_inf=10.0, num_steps=9, dt=0.004))
+                         eqx.filter_jit(pj.uvlm.simulate)(
+                             wing=wing, v_inf=10.0, numerics=pj.uvlm.LatticeNumerics(num_steps=9, dt=0.004)))
     for a, b in zip(runs["native"], runs["jax"]):
         for name in ("thrust", "torque", "Np", "wing_lift_coefficient", "wing_strip_force"):
             x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
@@ -111,9 +114,9 @@ def test_inviscid_rotor_efficiency_below_actuator_disk_limit(label):
         design = pj.Design(pj.rpm_to_omega(8641.0), np.array([5.0, 5.0, 1.02, 1.0, 1.0, 1.0]) * 0.0254,
                            np.deg2rad([65.2, 5.9, 12.2, 9.5, 15.7, 5.0]), base.cp_radii)
     rotor = pj.rotor_from_design(design, num_stations=12)
+    numerics = pj.uvlm.LatticeNumerics(num_revolutions=2, steps_per_revolution=12, num_chord=4)
     sim = eqx.filter_jit(pj.uvlm.simulate)(rotor=rotor, v_inf=V, omega=design.omega, air=air,
-                                           num_revolutions=2, steps_per_revolution=12, num_chord=4,
-                                           corrections=pj.uvlm.Corrections.none())
+                                           numerics=numerics, corrections=pj.uvlm.Corrections.none())
     thrust, torque = float(sim.mean_thrust_last_revolution), float(sim.mean_torque_last_revolution)
     assert thrust > 0 and torque > 0
     eta = thrust * V / (torque * float(design.omega))
@@ -150,23 +153,28 @@ def test_bad_rotor_input():
     with pytest.raises(ValueError, match="omega"):
         pj.uvlm.simulate(rotor=r, v_inf=V)
     with pytest.raises(ValueError, match="num_revolutions"):
-        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, num_revolutions=0)
+        pj.uvlm.LatticeNumerics(num_revolutions=0)
     with pytest.raises(ValueError, match="steps_per_revolution"):
-        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, steps_per_revolution=2.5)
+        pj.uvlm.LatticeNumerics(steps_per_revolution=2.5)
     with pytest.raises(ValueError, match="Mach"):
         pj.uvlm.simulate(rotor=r, v_inf=V, omega=1200.0)
     with pytest.raises(ValueError, match="initial_wake_revolutions"):
-        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, initial_wake_revolutions=-1)
+        pj.uvlm.LatticeNumerics(initial_wake_revolutions=-1)
     with pytest.raises(ValueError, match="max_wake_rows"):
-        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, max_wake_rows=0)
+        pj.uvlm.LatticeNumerics(max_wake_rows=0)
     with pytest.raises(ValueError, match="wake_velocity"):
-        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, wake_velocity="radial")
+        pj.uvlm.LatticeNumerics(wake_velocity="radial")
     bad = pj.uvlm.Wing.rectangle(span=2 * rt, chord=0.3, incidence=0.0, tip_leading_edge=(0.0, 0.1, 0.0))
     with pytest.raises(ValueError, match="wing"):
         pj.uvlm.simulate(rotor=r, wing=bad, v_inf=V, omega=OMEGA)
     good = pj.uvlm.Wing.rectangle(span=2 * rt, chord=0.3, incidence=0.0, tip_leading_edge=(rt / 4, 0, 0))
     with pytest.raises(ValueError, match="symmetry"):
-        pj.uvlm.simulate(rotor=r, wing=good, v_inf=V, omega=OMEGA, symmetry=True)
+        pj.uvlm.simulate(rotor=r, wing=good, v_inf=V, omega=OMEGA,
+                         numerics=pj.uvlm.LatticeNumerics(symmetry=True))
+    with pytest.raises(ValueError, match="num_steps, dt"):
+        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, numerics=pj.uvlm.LatticeNumerics(num_steps=10))
+    with pytest.raises(TypeError, match="num_chord"):  # numerical settings go in numerics=
+        pj.uvlm.simulate(rotor=r, v_inf=V, omega=OMEGA, num_chord=4)
     with pytest.raises(ValueError, match="rotor and wing"):
         pj.uvlm.simulate(v_inf=V)
 

@@ -27,9 +27,10 @@ def _loads(v_inf, max_wake_rows):
     def f(x):
         d = pj.Design(omega=x[0], chord_cp=x[1:7], twist_cp=x[7:13], cp_radii=BASE.cp_radii)
         rotor = pj.rotor_from_design(d, num_stations=6)
-        sim = pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=d.omega, num_revolutions=2,
-                               steps_per_revolution=8, num_chord=2, initial_wake_revolutions=0.5,
-                               wake_chunks=1, max_wake_rows=max_wake_rows)
+        numerics = pj.uvlm.LatticeNumerics(num_revolutions=2, steps_per_revolution=8, num_chord=2,
+                                           initial_wake_revolutions=0.5, wake_chunks=1,
+                                           max_wake_rows=max_wake_rows)
+        sim = pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=d.omega, numerics=numerics)
         return jnp.stack([sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution])
     return f
 

@@ -76,8 +76,9 @@ def test_bertin_smith_swept_wing():
 def _impulsive(ar, steps, free):
     w = pj.uvlm.Wing.rectangle(span=float(ar), chord=1.0, incidence=np.deg2rad(5.0), side=1,
                                num_span=26, num_chord=4)
-    kw = dict(wing=w, v_inf=10.0, num_steps=steps, dt=1.0 / 16 / 10.0,
-              corrections=pj.uvlm.Corrections.none(), free_wake=free, wake_chunks=2)
+    kw = dict(wing=w, v_inf=10.0, corrections=pj.uvlm.Corrections.none(),
+              numerics=pj.uvlm.LatticeNumerics(num_steps=steps, dt=1.0 / 16 / 10.0, free_wake=free,
+                                               wake_chunks=2))
     return np.asarray(jax.jit(lambda: pj.uvlm.simulate(**kw).wing_lift_coefficient)())
 
 
@@ -108,9 +109,9 @@ def test_large_aspect_ratio_tends_to_wagner(reference_dir):
     @eqx.filter_jit
     def run(w):
         steady = pj.uvlm.steady_wing(w, 1.0)["lift_coefficient"]
-        sim = pj.uvlm.simulate(wing=w, v_inf=1.0, num_steps=41, dt=1.0 / 8,
-                               corrections=pj.uvlm.Corrections.none(), free_wake=False,
-                               wake_chunks=1)
+        sim = pj.uvlm.simulate(wing=w, v_inf=1.0, corrections=pj.uvlm.Corrections.none(),
+                               numerics=pj.uvlm.LatticeNumerics(num_steps=41, dt=1.0 / 8, free_wake=False,
+                                                                wake_chunks=1))
         return sim.wing_lift_coefficient / steady, sim.time
 
     worst = []
@@ -136,26 +137,36 @@ def test_wing_bad_input():
     with pytest.raises(ValueError, match="side"):
         pj.uvlm.Wing.rectangle(span=1.0, chord=0.2, incidence=0.0, side=0)
     w = pj.uvlm.Wing.rectangle(span=1.0, chord=0.2, incidence=0.05)
+    numerics = pj.uvlm.LatticeNumerics
     with pytest.raises(ValueError, match="num_steps"):
-        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=0, dt=0.01)
+        numerics(num_steps=0, dt=0.01)
+    with pytest.raises(ValueError, match="num_steps, dt"):
+        pj.uvlm.simulate(wing=w, v_inf=10.0, numerics=numerics(num_steps=10))
     with pytest.raises(ValueError, match="dt"):
-        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=-0.01)
+        numerics(num_steps=10, dt=-0.01)
     with pytest.raises(ValueError, match="core_radius"):
-        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, core_radius=-1.0)
+        numerics(num_steps=10, dt=0.01, core_radius=-1.0)
     with pytest.raises(ValueError, match="squire"):
-        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, squire=-1.0)
+        numerics(num_steps=10, dt=0.01, squire=-1.0)
     with pytest.raises(ValueError, match="trailing_edge_offset"):
-        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, trailing_edge_offset=0.0)
+        numerics(num_steps=10, dt=0.01, trailing_edge_offset=0.0)
+    with pytest.raises(ValueError, match="span_spacing"):
+        numerics(span_spacing="x")
+    with pytest.raises(ValueError, match="snapshot_steps"):
+        numerics(snapshot_steps=(-1,))
     with pytest.raises(ValueError, match="initial_wake"):
-        pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=10, dt=0.01, initial_wake="helix")
+        pj.uvlm.simulate(wing=w, v_inf=10.0, numerics=numerics(num_steps=10, dt=0.01, initial_wake="helix"))
+    with pytest.raises(ValueError, match="numerics"):
+        pj.uvlm.simulate(wing=w, v_inf=10.0, numerics=dict(num_steps=10, dt=0.01))
 
 
 def test_vtk_export_of_lattice_and_wake(tmp_path):
     from proprotor_jax.uvlm import vtk
 
     w = pj.uvlm.Wing.rectangle(span=4.0, chord=1.0, incidence=0.1, side=1, num_span=4, num_chord=2)
-    sim = pj.uvlm.simulate(wing=w, v_inf=1.0, num_steps=5, dt=0.25, free_wake=False,
-                           corrections=pj.uvlm.Corrections.none(), snapshot_steps=(3, 5))
+    sim = pj.uvlm.simulate(wing=w, v_inf=1.0, corrections=pj.uvlm.Corrections.none(),
+                           numerics=pj.uvlm.LatticeNumerics(num_steps=5, dt=0.25, free_wake=False,
+                                                            snapshot_steps=(3, 5)))
     paths = vtk.export_snapshots(sim, str(tmp_path / "wing"))
     assert [p[-9:] for p in paths] == ["00003.vtk", "00005.vtk"]
     text = open(paths[1]).read()
@@ -175,9 +186,11 @@ def _theodorsen_run(ar, k, num_chord=8, num_span=16, cycles=4):
     dt = 2.0 * np.pi / w_rad / per_cycle
     wing = pj.uvlm.Wing.rectangle(span=float(ar), chord=c, incidence=0.0, side=1, num_span=num_span,
                                   num_chord=num_chord, spacing="cosine")
+    numerics = pj.uvlm.LatticeNumerics(num_steps=cycles * per_cycle, dt=dt, free_wake=False, wake_chunks=2,
+                                       core_radius=1e-4 * c)
     sim = eqx.filter_jit(lambda wg: pj.uvlm.simulate(
-        wing=wg, v_inf=u, num_steps=cycles * per_cycle, dt=dt, plunge=(h0, w_rad), free_wake=False,
-        corrections=pj.uvlm.Corrections.none(), wake_chunks=2, core_radius=1e-4 * c))(wing)
+        wing=wg, v_inf=u, plunge=(h0, w_rad), corrections=pj.uvlm.Corrections.none(),
+        numerics=numerics))(wing)
     t = np.asarray(sim.time)[-per_cycle:]
     cl = np.asarray(sim.wing_lift_coefficient)[-per_cycle:]
     # least-squares fit cl = Re(A e^{i w t}) on the last cycle
@@ -233,7 +246,8 @@ def test_symmetric_half_wing_equals_the_full_wing():
     st = [eqx.filter_jit(lambda w: pj.uvlm.steady_wing(w, 10.0))(w) for w in (full, half)]
     for key in ("lift_coefficient", "induced_drag_coefficient"):
         np.testing.assert_allclose(float(st[1][key]), float(st[0][key]), rtol=1e-12)
-    kw = dict(v_inf=10.0, num_steps=16, dt=1.0 / 160.0, corrections=pj.uvlm.Corrections.none())
+    kw = dict(v_inf=10.0, numerics=pj.uvlm.LatticeNumerics(num_steps=16, dt=1.0 / 160.0),
+              corrections=pj.uvlm.Corrections.none())
     sims = [eqx.filter_jit(lambda w: pj.uvlm.simulate(wing=w, **kw))(w) for w in (full, half)]
     np.testing.assert_allclose(sims[1].wing_lift_coefficient, sims[0].wing_lift_coefficient, rtol=1e-11)
     np.testing.assert_allclose(sims[1].wing_drag_coefficient, sims[0].wing_drag_coefficient, rtol=1e-10)
@@ -272,4 +286,5 @@ def test_symmetric_wing_bad_input():
     _, half = _half_and_full()
     with pytest.raises(ValueError, match="symmetric"):
         pj.uvlm.simulate(rotor=pj.rotor_from_design(pj.baseline_design(), num_stations=6), wing=half,
-                         v_inf=37.4, omega=700.0, num_revolutions=1, steps_per_revolution=8)
+                         v_inf=37.4, omega=700.0,
+                         numerics=pj.uvlm.LatticeNumerics(num_revolutions=1, steps_per_revolution=8))

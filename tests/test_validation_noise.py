@@ -149,9 +149,7 @@ def test_lattice_chain_against_the_dji9443_at_5400_rpm():
         omega=OMEGA,
         air=AIR,
         camber=jnp.asarray(camber),
-        num_revolutions=12,
-        steps_per_revolution=18,
-        num_chord=4,
+        numerics=pj.uvlm.LatticeNumerics(num_revolutions=12, steps_per_revolution=18, num_chord=4),
     )
     x = mics()
     total = ac.lattice_total_noise(

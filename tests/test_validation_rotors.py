@@ -69,7 +69,9 @@ def test_dji9443_lattice_thrust_and_tones():
     rotor, camber = read_rotor_tables(GEOMETRY / "DJI9443.csv").rotor(20)
     spr, nrev = 18, 12
     sim = pj.uvlm.simulate(rotor=rotor, v_inf=0.0, omega=5400 * 2 * np.pi / 60, air=DJI_AIR,
-                           camber=jnp.asarray(camber), num_revolutions=nrev, steps_per_revolution=spr, num_chord=4)
+                           camber=jnp.asarray(camber),
+                           numerics=pj.uvlm.LatticeNumerics(num_revolutions=nrev, steps_per_revolution=spr,
+                                                            num_chord=4))
     ct_rev = np.asarray(sim.thrust).reshape(nrev, spr).mean(axis=1) / (float(DJI_AIR.density) * 90.0**2 * 0.24**4)
     print(f"DJI 9443 lattice C_T per revolution {ct_rev.round(4)}")
     assert np.ptp(ct_rev[-4:]) < 0.01 * ct_rev[-1]
@@ -102,7 +104,9 @@ def test_beaver_thrust_against_incidence():
     ct = {}
     for inc in measured:
         sim = pj.uvlm.simulate(rotor=rotor, v_inf=40.0, omega=2 * np.pi * n, air=air, camber=jnp.asarray(camber),
-                               incidence=np.deg2rad(inc), num_revolutions=3, steps_per_revolution=24, num_chord=4)
+                               incidence=np.deg2rad(inc),
+                               numerics=pj.uvlm.LatticeNumerics(num_revolutions=3, steps_per_revolution=24,
+                                                                num_chord=4))
         ct[inc] = float(np.mean(np.asarray(sim.thrust)[-24:])) / (float(air.density) * n**2 * d**4)
         print(f"Beaver incidence {inc} deg: lattice C_T {ct[inc]:.4f}, measured {measured[inc]:.4f}")
     for inc in measured:

@@ -102,11 +102,11 @@ def lattice_rows(size, repeats):
         w = wing if label == "rotor + wing" else None
 
         def thrust(chord, w=w):
+            numerics = pj.uvlm.LatticeNumerics(num_revolutions=size["revolutions"],
+                                               steps_per_revolution=size["steps"], num_chord=size["num_chord"],
+                                               wake_chunks=size["wake_chunks"])
             sim = pj.uvlm.simulate(rotor=eqx.tree_at(lambda r: r.chord, rotor, chord), wing=w,
-                                   v_inf=V_INF, omega=float(design.omega),
-                                   num_revolutions=size["revolutions"],
-                                   steps_per_revolution=size["steps"], num_chord=size["num_chord"],
-                                   wake_chunks=size["wake_chunks"])
+                                   v_inf=V_INF, omega=float(design.omega), numerics=numerics)
             return sim.mean_thrust_last_revolution
 
         first_f, run_f, value = best_time(jax.jit(thrust), rotor.chord, repeats=repeats)

@@ -57,9 +57,10 @@ def runner(v_inf, num_revolutions, max_wake_rows, num_stations=20, num_chord=8, 
 
     def loads(chord):
         rotor = eqx.tree_at(lambda r: r.chord, template, chord)
-        sim = pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=omega, air=AIR, num_chord=num_chord,
-                               num_revolutions=num_revolutions, steps_per_revolution=SPR,
-                               max_wake_rows=max_wake_rows, corrections=corrections)
+        numerics = pj.uvlm.LatticeNumerics(num_chord=num_chord, num_revolutions=num_revolutions,
+                                           steps_per_revolution=SPR, max_wake_rows=max_wake_rows)
+        sim = pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=omega, air=AIR, numerics=numerics,
+                               corrections=corrections)
         return sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution
 
     return template.chord, jax.jit(loads), jax.jit(jax.value_and_grad(lambda c: loads(c)[0])), template

@@ -46,7 +46,8 @@ def wing():
 
 def public_call(w):
     """The call as a user writes it: returns the last-step lift coefficient (a float)."""
-    sim = pj.uvlm.simulate(wing=w, v_inf=SPEED, num_steps=STEPS, dt=DT, corrections=pj.uvlm.Corrections.none())
+    sim = pj.uvlm.simulate(wing=w, v_inf=SPEED, corrections=pj.uvlm.Corrections.none(),
+                           numerics=pj.uvlm.LatticeNumerics(num_steps=STEPS, dt=DT))
     return float(sim.wing_lift_coefficient[-1])
 
 
@@ -60,8 +61,8 @@ def ours(repeats):
     w = wing()
     public = [timed(public_call, w) for _ in range(repeats)]
     wrapped_fn = eqx.filter_jit(lambda w_: pj.uvlm.simulate(
-        wing=w_, v_inf=SPEED, num_steps=STEPS, dt=DT, corrections=pj.uvlm.Corrections.none()
-    ).wing_lift_coefficient[-1])
+        wing=w_, v_inf=SPEED, corrections=pj.uvlm.Corrections.none(),
+        numerics=pj.uvlm.LatticeNumerics(num_steps=STEPS, dt=DT)).wing_lift_coefficient[-1])
     wrapped_first = timed(lambda: float(wrapped_fn(w)))
     wrapped = min(timed(lambda: float(wrapped_fn(w))) for _ in range(repeats))
     return public, wrapped_first, wrapped

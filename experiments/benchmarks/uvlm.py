@@ -61,8 +61,9 @@ def wing_ours(steps=60, symmetric=False):
     else:
         w = pj.uvlm.Wing.rectangle(span=8.0, chord=1.0, incidence=np.deg2rad(5.0), side=1, num_span=20,
                                    num_chord=4)
-    f = jax.jit(lambda: pj.uvlm.simulate(wing=w, v_inf=10.0, num_steps=steps, dt=1.0 / 160.0,
-                                         corrections=pj.uvlm.Corrections.none()).wing_lift_coefficient)
+    numerics = pj.uvlm.LatticeNumerics(num_steps=steps, dt=1.0 / 160.0)
+    f = jax.jit(lambda: pj.uvlm.simulate(wing=w, v_inf=10.0, corrections=pj.uvlm.Corrections.none(),
+                                         numerics=numerics).wing_lift_coefficient)
     t0 = time.perf_counter()
     jax.block_until_ready(f())
     first = time.perf_counter() - t0
@@ -136,8 +137,8 @@ def rotor_fns(num_stations, revs, spr):
     def thrust_torque(x):
         d = pj.Design(omega=x[0], chord_cp=x[1:7], twist_cp=x[7:13], cp_radii=BASE.cp_radii)
         rotor = pj.rotor_from_design(d, num_stations=num_stations)
-        sim = pj.uvlm.simulate(rotor=rotor, v_inf=37.432, omega=d.omega, num_revolutions=revs,
-                               steps_per_revolution=spr)
+        sim = pj.uvlm.simulate(rotor=rotor, v_inf=37.432, omega=d.omega,
+                               numerics=pj.uvlm.LatticeNumerics(num_revolutions=revs, steps_per_revolution=spr))
         return sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution
 
     fwd = jax.jit(thrust_torque)

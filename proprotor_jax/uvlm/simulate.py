@@ -11,20 +11,21 @@ compiled); with the pure-JAX kernel, which pays for every slot, the capacity is 
 wake size, and a chunk only pays for the rows it can hold), and wakes are padded between chunks.
 Both give the same results (tests/test_uvlm_rotor.py).
 
-Start-up (rotor): by default a prescribed helical wake of ``initial_wake_revolutions`` (1)
-revolution is laid behind each blade at t = 0 (pitch from the free stream plus the momentum
-induced velocity of a first estimate of the thrust), and the bound circulation at t = 0 is
-the steady solution with that wake (Kutta: every initial wake ring carries its column's
-trailing-edge circulation). The run then starts without the impulsive apparent-mass spike
-and the starting vortex already lies one revolution downstream, so the last revolution is
-periodic. ``initial_wake="none"`` gives the classical impulsive start (used for the wing
-validation).
+Start-up (rotor): by default a prescribed helical wake of
+``LatticeNumerics.initial_wake_revolutions`` (1) revolution is laid behind each blade at t = 0
+(pitch from the free stream plus the momentum induced velocity of a first estimate of the
+thrust), and the bound circulation at t = 0 is the steady solution with that wake (Kutta:
+every initial wake ring carries its column's trailing-edge circulation). The run then starts
+without the impulsive apparent-mass spike and the starting vortex already lies one revolution
+downstream, so the last revolution is periodic. ``LatticeNumerics(initial_wake="none")`` gives
+the classical impulsive start (used for the wing validation).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -35,7 +36,7 @@ from ..airfoil import Polar
 from ..atmosphere import Atmosphere
 from ..geometry import Rotor
 from ..performance import propulsive_efficiency
-from ..validation import as_concrete_array, check_count, is_concrete
+from ..validation import as_concrete_array, is_concrete
 from .corrections import Corrections
 from .kernel import induced_velocity, resolve_backend, ring_influence
 from .lattice import (
@@ -52,6 +53,7 @@ from .lattice import (
     surface_from_panel_nodes,
     thin_airfoil_zero_lift_angle,
 )
+from .numerics import LatticeNumerics, check_scalar
 from .step import RotorGroup, StepContext, WingGroup, influence_matrix, make_step
 from .wake import (
     WakeState,
@@ -168,19 +170,6 @@ class UVLMResult(eqx.Module):
 
 
 # ---- input checks (before any tracing) ---------------------------------------------------
-def _check_scalar(value, name, lo=None, lo_open=True, hi=None):
-    arr = as_concrete_array(value, name)
-    if arr is None:
-        return
-    if arr.size != 1 or not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be a finite scalar, got {value!r}")
-    v = float(arr)
-    if lo is not None and (v <= lo if lo_open else v < lo):
-        raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {v}")
-    if hi is not None and v > hi:
-        raise ValueError(f"{name} must be <= {hi}, got {v}")
-
-
 def _check_wing_clear_of_rotor(wing: Wing, rotor: Rotor, num_chord):
     if not (is_concrete(wing) and is_concrete((rotor.radii, rotor.chord, rotor.twist))):
         return
@@ -283,67 +272,28 @@ def _chunk_bounds(num_steps, num_chunks, snapshot_steps):
     return cuts
 
 
-def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air: Atmosphere | None = None,
-             omega=None, num_revolutions: int = 3, steps_per_revolution: int = 20,
-             num_steps: int | None = None, dt=None, num_chord: int = 4,
-             corrections: Corrections | None = None, free_wake: bool = True,
-             wake_velocity: str = "full", initial_wake: str | None = None,
-             initial_wake_revolutions: float = 1.0, core_radius=None, bound_core_radius=None,
-             bound_core_fraction: float = 0.01, core_scale: float = 1.0, squire: float = 1e-4, trailing_edge_offset: float = 0.25, symmetry: bool | None = None,
-             wake_chunks: int | None = None, max_wake_rows: int | None = None, plunge=None,
-             span_strips: int | None = None, span_spacing: str = "stations", camber=None,
-             start_azimuth: float = 0.0, incidence=0.0, block: int = 64,
-             snapshot_steps=()) -> UVLMResult:
+def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, omega=None,
+             air: Atmosphere | None = None, incidence=0.0, plunge=None, camber=None,
+             corrections: Corrections | None = None, numerics: LatticeNumerics | None = None,
+             start_azimuth=0.0) -> UVLMResult:
     """Unsteady vortex-lattice simulation of a rotor, a wing, or a rotor with a wing.
 
     Compiled once per static configuration (counts, switches, shapes) and cached: a second
     call with the same configuration and array shapes reuses the compiled program, whatever
-    the numeric values (v_inf, omega, dt, cores, incidence, geometry arrays).
+    the numeric values (v_inf, omega, incidence, geometry arrays, and the numeric fields of
+    ``numerics``: dt, cores, offset).
 
     Args:
         rotor: :class:`proprotor_jax.Rotor` (flat chord-line blades, one strip per station,
-            ``num_chord`` chordwise panels; precone must be 0).
-        wing: :class:`Wing` (fixed in the rotor frame; ``plunge=(h0 [m], w [rad/s])`` makes it
-            plunge as z = h0 sin(w t)).
+            ``numerics.num_chord`` chordwise panels; precone must be 0).
+        wing: :class:`Wing` (fixed in the rotor frame, or plunging with ``plunge``).
         v_inf: free-stream speed [m/s], along +x (the rotation axis) unless ``incidence``.
+        omega: rotation rate [rad/s] (> 0; rotor runs only, where it is required).
+        air: :class:`proprotor_jax.Atmosphere` (default ISA sea level).
         incidence: angle [rad] between the free stream and the rotation axis, the in-plane
             component toward +z: V (cos i, 0, sin i) (a propeller at angle of attack; the loads
             then vary with azimuth, and the B-fold symmetry is off). Default 0.
-        air: :class:`proprotor_jax.Atmosphere` (default ISA sea level).
-        omega: rotation rate [rad/s] (rotor runs).
-        num_revolutions, steps_per_revolution: rotor run length; dt = 2 pi / (omega * spr).
-        num_steps, dt: run length and step [s] for a wing alone.
-        corrections: :class:`Corrections` (default: Prandtl-Glauert, viscous strip drag and the
-            stall limiter all on; ``Corrections.none()`` for the potential-flow lattice).
-        free_wake: convect the wake with the induced velocity (False: with the free stream, or
-            for a rotor with the free stream plus the initial momentum estimate, a rigid helix).
-        wake_velocity: "full" or "axial" (keep only the x component of the induced velocity in
-            the convection, VSPAERO's robust rotor option).
-        initial_wake: "helix" (rotor default: prescribed initial wake, see module docs) or
-            "none" (impulsive start; wing-alone default).
-        initial_wake_revolutions: length of the initial wake (rotor revolutions).
-        core_radius: initial core radius rc0 [m] of wake segments, a physical length. Default
-            with a rotor: ``WAKE_CORE_PER_TIP_RADIUS`` (0.002) x the tip radius, the same for
-            every design of a rotor (a core tied to the design's chord would let an
-            optimizer buy thrust through the core model: docs/theory.md). Default for a wing
-            alone: 0.03 x its mean chord (as PteraSoftware; keep it well below the chordwise
-            panel length when refining a wing, experiments/theodorsen_discretization.py uses
-            1e-4 c).
-        bound_core_radius: core radius [m] of every bound segment (influence matrix, loads and
-            their induced velocity at wake nodes). Default with a rotor: ``bound_core_fraction``
-            x the local chordwise panel length of each strip (a numerical regularization far
-            below the half panel that separates a collocation point from its ring's legs);
-            for a wing alone: core_radius.
-        bound_core_fraction: see ``bound_core_radius`` (default 0.01).
-        core_scale: multiplies every core radius, bound and wake, including the core growth
-            (1; the core-convergence study divides the cores by 3).
-        squire: Squire's parameter a1 in rc^2 = rc0^2 + 4 * wake.LAMB_OSEEN (nu + a1 |Gamma|) age.
-        trailing_edge_offset: the last ring's aft segment lies this fraction of the step's
-            travel behind the trailing edge (0.25 as PteraSoftware; K&P use 0.2-0.3).
-        symmetry: use the B-fold symmetry of an isolated rotor (default: when there is no wing).
-        wake_chunks: number of static wake capacities (default 1 with the native kernel, which
-            skips the empty wake slots at run time; 3 with the JAX kernel, fewer for short runs).
-        max_wake_rows: keep at most this many wake ring rows per surface (oldest dropped).
+        plunge: ``(h0 [m], w [rad/s])``: the wing plunges as z = h0 sin(w t) (wing runs only).
         camber: optional (n_stations, K) mean camber lines of the rotor's sections: heights /
             chord at K >= 3 equally spaced chord fractions (leading to trailing edge), positive
             toward the suction side (upstream for a propeller); e.g. from
@@ -351,26 +301,62 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
             the camber surfaces (on the cylinders), and the viscous correction looks the
             polar up at the geometric angle cl / (2 pi) + alpha_0 (thin-airfoil zero-lift
             angle of each strip's camber line). None: flat sections.
-        span_strips, span_spacing: the blade lattice's spanwise strips (static): "stations"
-            (default: one strip per rotor station), or "cosine" / "tip_cosine" with
-            ``span_strips`` strips (default: as many as stations) clustered at hub and tip /
-            at the tip only (:func:`.lattice.rotor_strips`). The clustered strips converge
-            faster in thrust at moderate counts but not in energy: on wide-root blades the
-            narrow hub strips under long chordwise panels break the energy balance (an
-            inviscid efficiency above the actuator disk at 48 cosine strips; docs/theory.md),
-            so they are kept for studies only. The loads Np, Tp are returned on the rotor's
-            stations either way (shared out by overlap); rotor_cl, rotor_cd, rotor_alpha,
-            rotor_gamma are per strip (radii in ``strip_radii``).
+        corrections: :class:`Corrections` (default: Prandtl-Glauert, viscous strip drag and the
+            stall limiter all on; ``Corrections.none()`` for the potential-flow lattice).
+        numerics: :class:`LatticeNumerics`, the discretization, wake model and regularization
+            (run length: ``num_revolutions`` and ``steps_per_revolution`` for a rotor, with
+            dt = 2 pi / (omega * steps_per_revolution); ``num_steps`` and ``dt`` for a wing
+            alone). None: ``LatticeNumerics()``, the defaults.
         start_azimuth: azimuth [rad] of blade 1 at t = 0 (0: along +y).
-        block: target block size of the Biot-Savart kernel.
-        snapshot_steps: static step indices at which to keep the wake (for :mod:`.vtk`).
 
     Returns:
-        :class:`UVLMResult`.
+        :class:`UVLMResult`. The loads Np, Tp are on the rotor's stations (shared out by
+        overlap from the lattice strips); rotor_cl, rotor_cd, rotor_alpha, rotor_gamma are per
+        strip (radii in ``strip_radii``).
 
-    Raises ValueError (before tracing) for bad counts, ranges and geometry.
+    Raises ValueError (before tracing) for bad counts, ranges and geometry, and for numerical
+    settings that do not fit the case (``num_steps``/``dt`` with a rotor, ``symmetry`` with a
+    wing or at an incidence, a "helix" initial wake without a rotor, ...). The numerical
+    settings are not keywords of this function: a former keyword such as ``num_chord=4``
+    raises Python's TypeError (unexpected keyword argument); pass
+    ``numerics=LatticeNumerics(num_chord=4)`` instead.
     """
-    # ---- validation ----
+    air, corrections, numerics = _checked_inputs(rotor, wing, air, corrections, numerics)
+    _check_plunge(plunge, wing)
+    if rotor is not None:
+        num_steps, dt, symmetric, initial_wake = _rotor_run_length(rotor, wing, v_inf, omega, air, numerics)
+    else:
+        num_steps, dt, symmetric, initial_wake = _wing_run_length(v_inf, numerics)
+    symmetric = _symmetric_at_incidence(incidence, rotor, numerics.symmetry, symmetric)
+    _check_camber(camber, rotor)
+
+    def dynamic(v):
+        return None if v is None else jnp.asarray(v, dtype=jnp.float64)
+
+    n = numerics
+    numbers = dict(v_inf=v_inf, omega=omega, dt=dt, incidence=incidence, core_radius=n.core_radius,
+                   bound_core_radius=n.bound_core_radius, bound_core_fraction=n.bound_core_fraction,
+                   core_scale=n.core_scale, squire=n.squire, trailing_edge_offset=n.trailing_edge_offset,
+                   start_azimuth=start_azimuth,
+                   plunge=None if plunge is None else (dynamic(plunge[0]), dynamic(plunge[1])))
+    numbers = {k: (v if isinstance(v, tuple) or v is None else dynamic(v)) for k, v in numbers.items()}
+    config = _RunConfig(num_steps=num_steps, steps_per_revolution=int(n.steps_per_revolution) if rotor is not None else 0,
+                        num_chord=int(n.num_chord), free_wake=bool(n.free_wake),
+                        axial_only=n.wake_velocity == "axial", initial_wake=initial_wake,
+                        initial_wake_revolutions=float(n.initial_wake_revolutions), symmetric=symmetric,
+                        wake_chunks=_num_wake_chunks(n.wake_chunks, num_steps),
+                        max_wake_rows=None if n.max_wake_rows is None else int(n.max_wake_rows),
+                        span_strips=None if n.span_strips is None else int(n.span_strips),
+                        span_spacing=n.span_spacing, block=int(n.block),
+                        snapshot_steps=tuple(int(k) for k in n.snapshot_steps))
+    return _compiled_run(rotor, wing, air, corrections,
+                         None if camber is None else jnp.asarray(camber, dtype=jnp.float64), numbers, config)
+
+
+# ---- validation of simulate's inputs, per concern (before any tracing) -----------------------
+def _checked_inputs(rotor, wing, air, corrections, numerics):
+    """(air, corrections, numerics) with their defaults; ValueError for a missing surface or
+    an argument of the wrong type."""
     if rotor is None and wing is None:
         raise ValueError("rotor and wing: give at least one of them")
     if rotor is not None and not isinstance(rotor, Rotor):
@@ -383,117 +369,99 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, air
     corrections = Corrections() if corrections is None else corrections
     if not isinstance(corrections, Corrections):
         raise ValueError(f"corrections must be a proprotor_jax.uvlm.Corrections, got {type(corrections)}")
-    num_chord = check_count(num_chord, "num_chord")
-    block = check_count(block, "block")
-    if wake_velocity not in ("full", "axial"):
-        raise ValueError(f"wake_velocity must be 'full' or 'axial', got {wake_velocity!r}")
-    _check_scalar(squire, "squire", lo=0.0, lo_open=False, hi=1.0)
-    _check_scalar(trailing_edge_offset, "trailing_edge_offset", lo=0.0, hi=1.0)
-    _check_scalar(bound_core_fraction, "bound_core_fraction", lo=0.0, hi=0.5)
-    _check_scalar(core_scale, "core_scale", lo=0.0, hi=100.0)
-    if core_radius is not None:
-        _check_scalar(core_radius, "core_radius", lo=0.0)
-    if bound_core_radius is not None:
-        _check_scalar(bound_core_radius, "bound_core_radius", lo=0.0)
-    if not (isinstance(initial_wake_revolutions, (int, float, np.floating, np.integer))
-            and np.isfinite(initial_wake_revolutions) and initial_wake_revolutions >= 0):
-        raise ValueError(f"initial_wake_revolutions must be a finite number >= 0, got {initial_wake_revolutions!r}")
-    if max_wake_rows is not None:
-        max_wake_rows = check_count(max_wake_rows, "max_wake_rows")
-    if plunge is not None:
-        if wing is None:
-            raise ValueError("plunge: needs a wing")
-        if len(plunge) != 2:
-            raise ValueError(f"plunge must be (amplitude [m], angular frequency [rad/s]), got {plunge!r}")
-        _check_scalar(plunge[1], "plunge frequency", lo=0.0, lo_open=False)
-        _check_scalar(plunge[0], "plunge amplitude")
-    if rotor is not None:
-        if omega is None:
-            raise ValueError("omega: a rotor run needs the rotation rate [rad/s]")
-        _check_scalar(omega, "omega", lo=0.0)
-        _check_scalar(v_inf, "v_inf", lo=0.0, lo_open=False)
-        num_revolutions = check_count(num_revolutions, "num_revolutions")
-        steps_per_revolution = check_count(steps_per_revolution, "steps_per_revolution", 3)
-        if num_steps is not None or dt is not None:
-            raise ValueError("num_steps, dt: for a rotor run give num_revolutions and steps_per_revolution")
-        p = as_concrete_array(rotor.precone, "precone")
-        if p is not None and float(p) != 0.0:
-            raise ValueError("rotor.precone: the UVLM lattice supports precone = 0 only")
-        om, vv = as_concrete_array(omega, "omega"), as_concrete_array(v_inf, "v_inf")
-        rt = as_concrete_array(rotor.tip_radius, "tip_radius")
-        if om is not None and vv is not None and rt is not None:
-            mtip = math.hypot(float(om) * float(rt), float(vv)) / float(np.asarray(air.speed_of_sound))
-            if mtip >= 0.95:
-                raise ValueError(f"omega, v_inf: helical tip Mach {mtip:.3f} >= 0.95 (subsonic lattice only)")
-        num_steps = num_revolutions * steps_per_revolution
-        dt = 2.0 * jnp.pi / (jnp.asarray(omega, dtype=jnp.float64) * steps_per_revolution)
-        if wing is not None:
-            if symmetry:
-                raise ValueError("symmetry: the B-fold rotor symmetry does not hold with a wing")
-            if wing.symmetric:
-                raise ValueError("wing: a symmetric (mirrored) wing cannot be combined with a rotor, "
-                                 "whose flow has no mirror symmetry")
-            _check_wing_clear_of_rotor(wing, rotor, num_chord)
-        symmetric = (wing is None) if symmetry is None else bool(symmetry)
-        initial_wake = "helix" if initial_wake is None else initial_wake
-    else:
-        _check_scalar(v_inf, "v_inf", lo=0.0)
-        if num_steps is None or dt is None:
-            raise ValueError("num_steps, dt: a wing-alone run needs both")
-        num_steps = check_count(num_steps, "num_steps")
-        _check_scalar(dt, "dt", lo=0.0)
-        steps_per_revolution = 0
-        symmetric = False
-        initial_wake = "none" if initial_wake is None else initial_wake
-    _check_scalar(incidence, "incidence", lo=-0.5 * np.pi, hi=0.5 * np.pi)
+    numerics = LatticeNumerics() if numerics is None else numerics
+    if not isinstance(numerics, LatticeNumerics):
+        raise ValueError(f"numerics must be a proprotor_jax.uvlm.LatticeNumerics, got {type(numerics)}")
+    return air, corrections, numerics
+
+
+def _check_plunge(plunge, wing):
+    if plunge is None:
+        return
+    if wing is None:
+        raise ValueError("plunge: needs a wing")
+    if len(plunge) != 2:
+        raise ValueError(f"plunge must be (amplitude [m], angular frequency [rad/s]), got {plunge!r}")
+    check_scalar(plunge[1], "plunge frequency", lo=0.0, lo_open=False)
+    check_scalar(plunge[0], "plunge amplitude")
+
+
+def _rotor_run_length(rotor, wing, v_inf, omega, air, numerics: LatticeNumerics):
+    """(num_steps, dt [s], symmetric, initial_wake) of a rotor run, after the checks of the
+    operating point and of the numerics that need the rotor (and wing)."""
+    if omega is None:
+        raise ValueError("omega: a rotor run needs the rotation rate [rad/s]")
+    check_scalar(omega, "omega", lo=0.0)
+    check_scalar(v_inf, "v_inf", lo=0.0, lo_open=False)
+    if numerics.num_steps is not None or numerics.dt is not None:
+        raise ValueError("num_steps, dt: for a rotor run give num_revolutions and steps_per_revolution")
+    p = as_concrete_array(rotor.precone, "precone")
+    if p is not None and float(p) != 0.0:
+        raise ValueError("rotor.precone: the UVLM lattice supports precone = 0 only")
+    om, vv = as_concrete_array(omega, "omega"), as_concrete_array(v_inf, "v_inf")
+    rt = as_concrete_array(rotor.tip_radius, "tip_radius")
+    if om is not None and vv is not None and rt is not None:
+        mtip = math.hypot(float(om) * float(rt), float(vv)) / float(np.asarray(air.speed_of_sound))
+        if mtip >= 0.95:
+            raise ValueError(f"omega, v_inf: helical tip Mach {mtip:.3f} >= 0.95 (subsonic lattice only)")
+    steps_per_revolution = int(numerics.steps_per_revolution)
+    num_steps = int(numerics.num_revolutions) * steps_per_revolution
+    dt = 2.0 * jnp.pi / (jnp.asarray(omega, dtype=jnp.float64) * steps_per_revolution)
+    if wing is not None:
+        if numerics.symmetry:
+            raise ValueError("symmetry: the B-fold rotor symmetry does not hold with a wing")
+        if wing.symmetric:
+            raise ValueError("wing: a symmetric (mirrored) wing cannot be combined with a rotor, "
+                             "whose flow has no mirror symmetry")
+        _check_wing_clear_of_rotor(wing, rotor, int(numerics.num_chord))
+    symmetric = (wing is None) if numerics.symmetry is None else bool(numerics.symmetry)
+    initial_wake = "helix" if numerics.initial_wake is None else numerics.initial_wake
+    return num_steps, dt, symmetric, initial_wake
+
+
+def _wing_run_length(v_inf, numerics: LatticeNumerics):
+    """(num_steps, dt [s], symmetric (False), initial_wake) of a wing-alone run."""
+    check_scalar(v_inf, "v_inf", lo=0.0)
+    if numerics.num_steps is None or numerics.dt is None:
+        raise ValueError("num_steps, dt: a wing-alone run needs both")
+    initial_wake = "none" if numerics.initial_wake is None else numerics.initial_wake
+    if initial_wake == "helix":
+        raise ValueError("initial_wake: 'helix' needs a rotor")
+    return int(numerics.num_steps), numerics.dt, False, initial_wake
+
+
+def _symmetric_at_incidence(incidence, rotor, symmetry, symmetric):
+    """Whether the run uses the B-fold symmetry, given the incidence [rad] (off when it is not
+    a concrete 0; ValueError when ``symmetry`` asks for it then)."""
+    check_scalar(incidence, "incidence", lo=-0.5 * np.pi, hi=0.5 * np.pi)
     inc = as_concrete_array(incidence, "incidence")
     oblique = inc is None or float(inc) != 0.0
     if rotor is not None and oblique:
         if symmetry:
             raise ValueError("symmetry: the B-fold rotor symmetry does not hold at a nonzero incidence")
-        symmetric = False
-    if span_spacing not in ("stations", "cosine", "tip_cosine"):
-        raise ValueError(f"span_spacing must be 'stations', 'cosine' or 'tip_cosine', got {span_spacing!r}")
-    if span_strips is not None:
-        span_strips = check_count(span_strips, "span_strips", 2)
-    if camber is not None:
-        if rotor is None:
-            raise ValueError("camber: needs a rotor")
-        if np.ndim(camber) != 2 or np.shape(camber)[0] != rotor.num_stations or np.shape(camber)[1] < 3:
-            raise ValueError(f"camber must have shape (num_stations={rotor.num_stations}, K >= 3), "
-                             f"got {np.shape(camber)}")
-        cam = as_concrete_array(camber, "camber")
-        if cam is not None and not (np.all(np.isfinite(cam)) and np.all(np.abs(cam) < 0.5)):
-            raise ValueError("camber: heights / chord must be finite and below 0.5 in magnitude")
-    if initial_wake not in ("helix", "none"):
-        raise ValueError(f"initial_wake must be 'helix' or 'none', got {initial_wake!r}")
-    for s in snapshot_steps:
-        check_count(s, "snapshot_steps entry", 0)
+        return False
+    return symmetric
+
+
+def _check_camber(camber, rotor):
+    if camber is None:
+        return
+    if rotor is None:
+        raise ValueError("camber: needs a rotor")
+    if np.ndim(camber) != 2 or np.shape(camber)[0] != rotor.num_stations or np.shape(camber)[1] < 3:
+        raise ValueError(f"camber must have shape (num_stations={rotor.num_stations}, K >= 3), "
+                         f"got {np.shape(camber)}")
+    cam = as_concrete_array(camber, "camber")
+    if cam is not None and not (np.all(np.isfinite(cam)) and np.all(np.abs(cam) < 0.5)):
+        raise ValueError("camber: heights / chord must be finite and below 0.5 in magnitude")
+
+
+def _num_wake_chunks(wake_chunks, num_steps):
     if wake_chunks is None:
         # the native kernel skips the empty slots of the preallocated wake at run time, so one
         # capacity (one compiled step) costs no extra pairs; the JAX kernel pays for every slot
         wake_chunks = 1 if resolve_backend(None) == "native" else min(3, num_steps)
-    else:
-        wake_chunks = check_count(wake_chunks, "wake_chunks")
-    wake_chunks = min(wake_chunks, num_steps)
-
-    def dynamic(v):
-        return None if v is None else jnp.asarray(v, dtype=jnp.float64)
-
-    numbers = dict(v_inf=v_inf, omega=omega, dt=dt, incidence=incidence, core_radius=core_radius,
-                   bound_core_radius=bound_core_radius, bound_core_fraction=bound_core_fraction,
-                   core_scale=core_scale, squire=squire, trailing_edge_offset=trailing_edge_offset,
-                   start_azimuth=start_azimuth,
-                   plunge=None if plunge is None else (dynamic(plunge[0]), dynamic(plunge[1])))
-    numbers = {k: (v if isinstance(v, tuple) or v is None else dynamic(v)) for k, v in numbers.items()}
-    config = _RunConfig(num_steps=num_steps, steps_per_revolution=steps_per_revolution, num_chord=num_chord,
-                        free_wake=bool(free_wake), axial_only=wake_velocity == "axial",
-                        initial_wake=initial_wake, initial_wake_revolutions=float(initial_wake_revolutions),
-                        symmetric=symmetric, wake_chunks=wake_chunks, max_wake_rows=max_wake_rows,
-                        span_strips=span_strips, span_spacing=span_spacing, block=block,
-                        snapshot_steps=tuple(int(k) for k in snapshot_steps))
-    return _compiled_run(rotor, wing, air, corrections,
-                         None if camber is None else jnp.asarray(camber, dtype=jnp.float64), numbers, config)
+    return min(int(wake_chunks), num_steps)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -516,147 +484,190 @@ class _RunConfig:
     snapshot_steps: tuple
 
 
+class _Flow(NamedTuple):
+    """The operating point of a traced run: arrays (omega None without a rotor)."""
+
+    v_inf: jnp.ndarray  # [m/s]
+    omega: jnp.ndarray | None  # [rad/s]
+    dt: jnp.ndarray  # [s]
+    freestream: jnp.ndarray  # (3,) [m/s]
+    axial_inflow: jnp.ndarray  # [m/s], the free stream's x component
+
+
+# ---- the run (traced) ------------------------------------------------------------------------
 def _run(rotor, wing, air, corrections, camber, numbers, config: _RunConfig) -> UVLMResult:
     """The lattice run of :func:`simulate` (validated inputs; ``numbers`` holds the numeric
     scalars as arrays, ``config`` the static settings)."""
-    v_inf, omega, dt = numbers["v_inf"], numbers["omega"], numbers["dt"]
-    core_radius, bound_core_radius = numbers["core_radius"], numbers["bound_core_radius"]
-    bound_core_fraction, core_scale = numbers["bound_core_fraction"], numbers["core_scale"]
-    squire, trailing_edge_offset = numbers["squire"], numbers["trailing_edge_offset"]
-    start_azimuth, plunge, incidence = numbers["start_azimuth"], numbers["plunge"], numbers["incidence"]
-    num_steps, steps_per_revolution, num_chord = config.num_steps, config.steps_per_revolution, config.num_chord
-    free_wake, initial_wake, symmetric = config.free_wake, config.initial_wake, config.symmetric
-    initial_wake_revolutions, wake_chunks = config.initial_wake_revolutions, config.wake_chunks
-    max_wake_rows, span_strips, span_spacing = config.max_wake_rows, config.span_strips, config.span_spacing
-    block, snapshot_steps = config.block, config.snapshot_steps
-    freestream = v_inf * jnp.stack([jnp.cos(incidence), jnp.zeros(()), jnp.sin(incidence)])
-    axial_inflow = v_inf * jnp.cos(incidence)
-    nu = air.viscosity / air.density
+    v_inf, incidence = numbers["v_inf"], numbers["incidence"]
+    omega = None if rotor is None else jnp.asarray(numbers["omega"], dtype=jnp.float64)
+    flow = _Flow(v_inf, omega, numbers["dt"],
+                 v_inf * jnp.stack([jnp.cos(incidence), jnp.zeros(()), jnp.sin(incidence)]),
+                 v_inf * jnp.cos(incidence))
+    core_radius = numbers["core_radius"]
     if core_radius is None:
         core_radius = (WAKE_CORE_PER_TIP_RADIUS * rotor.tip_radius if rotor is not None
                        else 0.03 * jnp.mean(wing.chords))
-    core2_fn = core_law(core_radius, nu, squire, core_scale)
+    core2_fn = core_law(core_radius, air.viscosity / air.density, numbers["squire"], numbers["core_scale"])
 
-    def bound_core2(chords, num_panels):
-        if bound_core_radius is not None:
-            return (core_scale * jnp.asarray(bound_core_radius, dtype=jnp.float64)) ** 2
-        if rotor is None:
-            return (core_scale * jnp.asarray(core_radius, dtype=jnp.float64)) ** 2
-        return (core_scale * bound_core_fraction * chords / num_panels) ** 2
-
-    # ---- groups ----
-    groups = []
+    groups, strips = [], None
     num_initial = 0
     if rotor is not None:
-        omega = jnp.asarray(omega, dtype=jnp.float64)
-        if span_spacing != "stations" and span_strips is None:
+        span_strips = config.span_strips
+        if config.span_spacing != "stations" and span_strips is None:
             span_strips = rotor.num_stations
-        strips = rotor_strips(rotor, span_strips, span_spacing)
-        camber_fn, alpha_zero = None, 0.0
-        if camber is not None:
-            edge_camber = camber_at_edges(rotor, camber, strips)
-            camber_fn = camber_function(edge_camber)
-            alpha_zero = thin_airfoil_zero_lift_angle(0.5 * (edge_camber[1:] + edge_camber[:-1]))
-        panel = blade_points(rotor, np.linspace(0.0, 1.0, num_chord + 1),
-                             None if camber_fn is None else camber_fn(np.linspace(0.0, 1.0, num_chord + 1)),
-                             strips)
-        te = panel[-1]
-        speed_te = jnp.linalg.norm(freestream - rotor_body_velocity(te, omega), axis=-1)
-        # the last ring's aft leg continues the chord line (the direction the flow leaves a
-        # sharp trailing edge), a fraction of the step's travel behind it: along the local
-        # relative flow instead, it stands off the surface by the angle of attack and the
-        # lattice goes unstable at large angles (blade sections at 60 deg and more)
-        chord_dir = te - panel[-2]
-        chord_dir = chord_dir / jnp.linalg.norm(chord_dir, axis=-1, keepdims=True)
-        ref = blade_surface(rotor, num_chord, trailing_edge_offset * dt * speed_te[:, None] * chord_dir,
-                            camber_fn, strips=strips)
-        coeffs, max_lift = _strip_polar_functions(rotor, strips)
-        groups.append(RotorGroup(ref, rotor.num_blades, symmetric, omega, freestream,
-                                 (strips.radii, strips.widths, strips.chord), coeffs, max_lift,
-                                 start_azimuth, alpha_zero))
-        groups[-1].bound_core2 = bound_core2(strips.chord, num_chord)
-        if initial_wake == "helix":
-            num_initial = int(round(initial_wake_revolutions * steps_per_revolution))
+        strips = rotor_strips(rotor, span_strips, config.span_spacing)
+        groups.append(_rotor_group(rotor, strips, camber, flow, numbers, config, core_radius))
+        if config.initial_wake == "helix":
+            num_initial = int(round(config.initial_wake_revolutions * config.steps_per_revolution))
     if wing is not None:
-        panel = wing.panel_nodes()
-        offset = trailing_edge_offset * dt * jnp.broadcast_to(freestream, panel[-1].shape)
-        ref = surface_from_panel_nodes(panel, offset, wing.collocation_span_weights())
-        groups.append(WingGroup(ref, freestream, wing.strip_properties(),
-                                lambda a, r: wing.polar(a, r), lambda r: wing.polar.max_lift(r), plunge,
-                                wing.mirror_column))
-        groups[-1].bound_core2 = bound_core2(wing.strip_properties()[1], wing.num_chord)
-        if rotor is None and initial_wake == "helix":
-            raise ValueError("initial_wake: 'helix' needs a rotor")
-    if max_wake_rows is not None:
-        num_initial = min(num_initial, max_wake_rows)
+        groups.append(_wing_group(wing, rotor, flow, numbers, core_radius))
+    if config.max_wake_rows is not None:
+        num_initial = min(num_initial, config.max_wake_rows)
 
-    bounds = _chunk_bounds(num_steps, wake_chunks, snapshot_steps)
-
-    def capacity(end):
-        cap = num_initial + end
-        return cap if max_wake_rows is None else min(cap, max_wake_rows)
-
-    # ---- initial wake geometry and strengths ----
+    bounds = _chunk_bounds(config.num_steps, config.wake_chunks, config.snapshot_steps)
     geoms0 = [g.geometry(0.0) for g in groups]
-    cap0 = capacity(bounds[0])
-
-    def initial_wakes(axial_extra):
-        out = []
-        for g, geo in zip(groups, geoms0):
-            te_line = geo.ring_nodes[:, -1]
-            if g.kind == "rotor":
-                nodes = jax.vmap(lambda tl, g=g: helical_wake_nodes(
-                    tl, 0.0, g.omega, axial_inflow + axial_extra, dt, cap0, rotation_about_minus_x))(te_line)
-                # the in-plane part of an oblique free stream carries the helix sideways
-                drift = (jnp.arange(cap0 + 1) * dt)[:, None, None] * (freestream * (1.0 - X_HAT))
-                nodes = nodes + drift[None]
-            else:
-                nodes = jax.vmap(lambda tl: flat_wake_nodes(tl, jnp.maximum(v_inf, 1e-3), dt, cap0))(te_line)
-                drift = (jnp.arange(cap0 + 1) * dt)[:, None, None] * (freestream * (1.0 - X_HAT))
-                nodes = nodes + drift[None]
-            out.append(WakeState(nodes, jnp.zeros((g.num_stored, cap0, g.n))))
-        return out
-
-    induced_axial = jnp.zeros(())
-    if num_initial > 0:
-        wakes0 = initial_wakes(0.0)
-        gam0 = _steady_initial(groups, geoms0, wakes0, num_initial, dt, core2_fn)
-        if rotor is not None:
-            # momentum estimate of the mean induced velocity from a first thrust estimate
-            # (Kutta-Joukowski with the blade speed: dT = rho Gamma Omega r dr per blade)
-            g = groups[0]
-            gam_te = gam0[0][:, -1, :]
-            thrust = rotor.num_blades / g.num_stored * jnp.sum(
-                air.density * gam_te * omega * strips.radii * strips.widths)
-            area = jnp.pi * rotor.tip_radius**2
-            induced_axial = 0.5 * (-axial_inflow + jnp.sqrt(
-                axial_inflow**2 + 2.0 * jnp.maximum(thrust, 0.0) / (air.density * area)))
-            wakes0 = initial_wakes(induced_axial)
-            gam0 = _steady_initial(groups, geoms0, wakes0, num_initial, dt, core2_fn)
-        wakes0 = [WakeState(w.nodes, w.gamma.at[:, :num_initial].set(
-            jnp.broadcast_to(gm[:, -1, None, :], (g.num_stored, num_initial, g.n))))
-            for g, w, gm in zip(groups, wakes0, gam0)]
-    else:
-        wakes0 = initial_wakes(0.0)
-        gam0 = [jnp.zeros((g.num_stored, g.m, g.n)) for g in groups]
+    cap0 = _wake_capacity(num_initial, bounds[0], config.max_wake_rows)
+    wakes0, gam0, induced_axial = _initial_state(rotor, air, strips, groups, geoms0, flow, cap0,
+                                                 num_initial, core2_fn)
 
     # ---- constant blocks, factored once ----
     lus = []
     for g, geo in zip(groups, geoms0):
         a = influence_matrix(geo.collocation.reshape(-1, 3), geo.normals.reshape(-1, 3), g, geo)
         lus.append(jax.scipy.linalg.lu_factor(a))
-    prescribed = [freestream + (induced_axial * X_HAT if g.kind == "rotor" else 0.0) for g in groups]
-    ctx = StepContext(groups, dt, air, corrections, core2_fn, free_wake,
-                      config.axial_only, prescribed, lus, block)
+    prescribed = [flow.freestream + (induced_axial * X_HAT if isinstance(g, RotorGroup) else 0.0)
+                  for g in groups]
+    ctx = StepContext(groups, flow.dt, air, corrections, core2_fn, config.free_wake,
+                      config.axial_only, prescribed, lus, config.block)
+    out, snapshots = _march(ctx, geoms0, wakes0, gam0, bounds, num_initial, config)
+    return _result(rotor, wing, air, strips, flow, out, snapshots, config)
 
-    # ---- march, chunk by chunk ----
+
+def _bound_core2(numbers, core_radius, rotor, chords, num_panels):
+    """Squared bound-segment core [m^2]: ``bound_core_radius``, else with a rotor
+    ``bound_core_fraction`` x the chordwise panel length per strip, else the wake core."""
+    core_scale = numbers["core_scale"]
+    if numbers["bound_core_radius"] is not None:
+        return (core_scale * jnp.asarray(numbers["bound_core_radius"], dtype=jnp.float64)) ** 2
+    if rotor is None:
+        return (core_scale * jnp.asarray(core_radius, dtype=jnp.float64)) ** 2
+    return (core_scale * numbers["bound_core_fraction"] * chords / num_panels) ** 2
+
+
+def _rotor_group(rotor, strips, camber, flow: _Flow, numbers, config: _RunConfig, core_radius) -> RotorGroup:
+    """The blades' lattice group (reference blade at t = 0, strip polars, bound cores)."""
+    num_chord = config.num_chord
+    camber_fn, alpha_zero = None, 0.0
+    if camber is not None:
+        edge_camber = camber_at_edges(rotor, camber, strips)
+        camber_fn = camber_function(edge_camber)
+        alpha_zero = thin_airfoil_zero_lift_angle(0.5 * (edge_camber[1:] + edge_camber[:-1]))
+    panel = blade_points(rotor, np.linspace(0.0, 1.0, num_chord + 1),
+                         None if camber_fn is None else camber_fn(np.linspace(0.0, 1.0, num_chord + 1)),
+                         strips)
+    te = panel[-1]
+    speed_te = jnp.linalg.norm(flow.freestream - rotor_body_velocity(te, flow.omega), axis=-1)
+    # the last ring's aft leg continues the chord line (the direction the flow leaves a
+    # sharp trailing edge), a fraction of the step's travel behind it: along the local
+    # relative flow instead, it stands off the surface by the angle of attack and the
+    # lattice goes unstable at large angles (blade sections at 60 deg and more)
+    chord_dir = te - panel[-2]
+    chord_dir = chord_dir / jnp.linalg.norm(chord_dir, axis=-1, keepdims=True)
+    ref = blade_surface(rotor, num_chord,
+                        numbers["trailing_edge_offset"] * flow.dt * speed_te[:, None] * chord_dir,
+                        camber_fn, strips=strips)
+    coeffs, max_lift = _strip_polar_functions(rotor, strips)
+    group = RotorGroup(ref, rotor.num_blades, config.symmetric, flow.omega, flow.freestream,
+                       (strips.radii, strips.widths, strips.chord), coeffs, max_lift,
+                       numbers["start_azimuth"], alpha_zero)
+    group.bound_core2 = _bound_core2(numbers, core_radius, rotor, strips.chord, num_chord)
+    return group
+
+
+def _wing_group(wing, rotor, flow: _Flow, numbers, core_radius) -> WingGroup:
+    """The wing's lattice group (aft legs along the free stream, bound cores)."""
+    panel = wing.panel_nodes()
+    offset = numbers["trailing_edge_offset"] * flow.dt * jnp.broadcast_to(flow.freestream, panel[-1].shape)
+    ref = surface_from_panel_nodes(panel, offset, wing.collocation_span_weights())
+    group = WingGroup(ref, flow.freestream, wing.strip_properties(),
+                      lambda a, r: wing.polar(a, r), lambda r: wing.polar.max_lift(r), numbers["plunge"],
+                      wing.mirror_column)
+    group.bound_core2 = _bound_core2(numbers, core_radius, rotor, wing.strip_properties()[1], wing.num_chord)
+    return group
+
+
+def _wake_capacity(num_initial, end, max_wake_rows):
+    """Wake ring rows preallocated for the steps up to ``end``."""
+    cap = num_initial + end
+    return cap if max_wake_rows is None else min(cap, max_wake_rows)
+
+
+def _initial_wakes(groups, geoms0, flow: _Flow, cap0, axial_extra):
+    """Wake nodes at t = 0 with zero strengths: a helix behind each blade (axial speed: the
+    free stream's plus ``axial_extra``), a flat sheet behind a wing; both drift with the
+    in-plane part of the free stream."""
+    out = []
+    dt = flow.dt
+    for g, geo in zip(groups, geoms0):
+        te_line = geo.ring_nodes[:, -1]
+        if isinstance(g, RotorGroup):
+            nodes = jax.vmap(lambda tl, g=g: helical_wake_nodes(
+                tl, 0.0, g.omega, flow.axial_inflow + axial_extra, dt, cap0, rotation_about_minus_x))(te_line)
+        else:
+            nodes = jax.vmap(lambda tl: flat_wake_nodes(tl, jnp.maximum(flow.v_inf, 1e-3), dt, cap0))(te_line)
+        # the in-plane part of an oblique free stream carries the wake sideways
+        drift = (jnp.arange(cap0 + 1) * dt)[:, None, None] * (flow.freestream * (1.0 - X_HAT))
+        nodes = nodes + drift[None]
+        out.append(WakeState(nodes, jnp.zeros((g.num_stored, cap0, g.n))))
+    return out
+
+
+def _momentum_induced_axial(rotor, air, strips, group, gam, flow: _Flow):
+    """Momentum estimate [m/s] of the mean induced velocity from a first thrust estimate
+    (Kutta-Joukowski with the blade speed: dT = rho Gamma Omega r dr per blade) of the bound
+    strengths ``gam`` (S, m, n)."""
+    gam_te = gam[:, -1, :]
+    thrust = rotor.num_blades / group.num_stored * jnp.sum(
+        air.density * gam_te * flow.omega * strips.radii * strips.widths)
+    area = jnp.pi * rotor.tip_radius**2
+    axial_inflow = flow.axial_inflow
+    return 0.5 * (-axial_inflow + jnp.sqrt(
+        axial_inflow**2 + 2.0 * jnp.maximum(thrust, 0.0) / (air.density * area)))
+
+
+def _initial_state(rotor, air, strips, groups, geoms0, flow: _Flow, cap0, num_initial, core2_fn):
+    """(wakes, bound strengths, induced axial velocity [m/s]) at t = 0: with ``num_initial``
+    initial wake rows the steady solution with the prescribed wake (for a rotor, solved twice:
+    the second helix is pitched by the momentum induced velocity of the first thrust), each
+    initial row carrying its column's trailing-edge circulation; else empty wakes and zero
+    strengths (impulsive start)."""
+    induced_axial = jnp.zeros(())
+    if num_initial == 0:
+        return (_initial_wakes(groups, geoms0, flow, cap0, 0.0),
+                [jnp.zeros((g.num_stored, g.m, g.n)) for g in groups], induced_axial)
+    wakes0 = _initial_wakes(groups, geoms0, flow, cap0, 0.0)
+    gam0 = _steady_initial(groups, geoms0, wakes0, num_initial, flow.dt, core2_fn)
+    if rotor is not None:
+        induced_axial = _momentum_induced_axial(rotor, air, strips, groups[0], gam0[0], flow)
+        wakes0 = _initial_wakes(groups, geoms0, flow, cap0, induced_axial)
+        gam0 = _steady_initial(groups, geoms0, wakes0, num_initial, flow.dt, core2_fn)
+    wakes0 = [WakeState(w.nodes, w.gamma.at[:, :num_initial].set(
+        jnp.broadcast_to(gm[:, -1, None, :], (g.num_stored, num_initial, g.n))))
+        for g, w, gm in zip(groups, wakes0, gam0)]
+    return wakes0, gam0, induced_axial
+
+
+def _march(ctx: StepContext, geoms0, wakes0, gam0, bounds, num_initial, config: _RunConfig):
+    """The time loop, chunk by chunk (one ``lax.scan`` per static wake capacity): the per-step
+    outputs (dict of (num_steps, ...) arrays) and the snapshots."""
+    groups = ctx.groups
     carry = (tuple(wakes0), tuple(gam0), jnp.zeros((), dtype=jnp.float64))
     outs, snapshots, start = [], [], 0
-    snap = set(int(s) for s in snapshot_steps)
+    snap = set(int(s) for s in config.snapshot_steps)
     if 0 in snap:
         snapshots.append((0, list(carry[0]), [geo.ring_nodes for geo in geoms0]))
     for end in bounds:
-        cap = capacity(end)
+        cap = _wake_capacity(num_initial, end, config.max_wake_rows)
         wakes = tuple(pad_wake(w, cap - w.gamma.shape[1]) if cap > w.gamma.shape[1]
                       else truncate_wake(w, cap) for w in carry[0])
         carry = (wakes, carry[1], carry[2])
@@ -666,10 +677,13 @@ def _run(rotor, wing, air, corrections, camber, numbers, config: _RunConfig) -> 
         if end in snap:
             snapshots.append((end, list(carry[0]), [g.geometry(carry[2]).ring_nodes for g in groups]))
         start = end
-    out = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *outs)
+    return jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *outs), snapshots
 
-    n = num_steps
-    time = jnp.arange(n) * dt
+
+def _result(rotor, wing, air, strips, flow: _Flow, out, snapshots, config: _RunConfig) -> UVLMResult:
+    """The :class:`UVLMResult` of the per-step outputs (zeros for an absent rotor or wing)."""
+    n = config.num_steps
+    time = jnp.arange(n) * flow.dt
     zeros = jnp.zeros(n)
     if rotor is not None:
         thrust, torque, rcl = out["thrust"], out["torque"], out["rotor_cl"]
@@ -683,7 +697,7 @@ def _run(rotor, wing, air, corrections, camber, numbers, config: _RunConfig) -> 
         strip_radii = jnp.zeros(0)
         num_blades = 0
     if wing is not None:
-        q_s = 0.5 * air.density * v_inf**2 * wing.planform_area()
+        q_s = 0.5 * air.density * flow.v_inf**2 * wing.planform_area()
         cl_w = out["wing_force"][:, 2] / q_s
         cd_w = out["wing_force"][:, 0] / q_s
         wsf = out["wing_strip_force"]
@@ -693,9 +707,9 @@ def _run(rotor, wing, air, corrections, camber, numbers, config: _RunConfig) -> 
     return UVLMResult(time=time, thrust=thrust, torque=torque, Np=Np, Tp=Tp, rotor_cl=rcl,
                       rotor_cd=rcd, rotor_alpha=ralpha, rotor_gamma=rgam, strip_radii=strip_radii,
                       wing_lift_coefficient=cl_w, wing_drag_coefficient=cd_w, wing_strip_force=wsf,
-                      omega=jnp.asarray(omega if omega is not None else 0.0, dtype=jnp.float64),
-                      v_inf=v_inf, snapshots=tuple(snapshots),
-                      steps_per_revolution=steps_per_revolution, num_blades=num_blades)
+                      omega=jnp.asarray(flow.omega if flow.omega is not None else 0.0, dtype=jnp.float64),
+                      v_inf=flow.v_inf, snapshots=tuple(snapshots),
+                      steps_per_revolution=config.steps_per_revolution, num_blades=num_blades)
 
 
 #: :func:`_run` compiled once per static configuration and argument shapes (equinox caches
@@ -717,7 +731,7 @@ def steady_wing(wing: Wing, v_inf, air: Atmosphere | None = None, bound_core_rad
     Returns dict(lift_coefficient, induced_drag_coefficient, strip_cl (n,), gamma (m, n)).
     """
     air = Atmosphere() if air is None else air
-    _check_scalar(v_inf, "v_inf", lo=0.0)
+    check_scalar(v_inf, "v_inf", lo=0.0)
     panel = wing.panel_nodes()
     te_vec = 0.25 * (panel[-1] - panel[-2])
     ref = surface_from_panel_nodes(panel, te_vec, wing.collocation_span_weights())

@@ -50,7 +50,6 @@ def _rotate(rot, x):
 class Group:
     """Common interface; concrete groups below. Arrays may be tracers (closed over)."""
 
-    kind: str
     num_stored: int
     images: jnp.ndarray  # (K, 3, 3) orthogonal maps of the stored sources (identity first)
     orientations: tuple  # (K,) det of each image: +1 rotation, -1 reflection (flips circulation)
@@ -63,6 +62,12 @@ class Group:
         raise NotImplementedError
 
     def body_velocity(self, points, t):
+        raise NotImplementedError
+
+    def load_outputs(self, t, force, strip_moment, info, gam):
+        """The step's outputs of the group (dict of arrays) from its corrected strip forces
+        ``force`` (S, n, 3) [N], inviscid strip x-moments ``strip_moment`` (S, n) [N m], the
+        correction's ``info`` and the bound strengths ``gam`` (S, m, n) at time ``t``."""
         raise NotImplementedError
 
     def geometry(self, t) -> SurfaceGeometry:
@@ -107,7 +112,6 @@ class Group:
 class RotorGroup(Group):
     """Rotor blades: ``ref`` is the lattice of each stored blade at t = 0."""
 
-    kind = "rotor"
     #: Every bound leg that carries circulation is loaded (Kutta-Joukowski with the local
     #: velocity), the chordwise legs too: they carry the trailing vorticity bound on the
     #: blade, and leaving them unloaded leaves the cross-flow that they see unpaid for (an
@@ -160,11 +164,26 @@ class RotorGroup(Group):
     def body_velocity(self, points, t):
         return rotor_body_velocity(points, self.omega)
 
+    def load_outputs(self, t, force, strip_moment, info, gam):
+        """Np, Tp (B, n) per unit span [N/m], thrust [N], torque [N m] (> 0 opposes the
+        rotation about -x: the x-moment of the loads), and per stored blade and strip
+        rotor_cl, rotor_cd, rotor_alpha [rad], rotor_gamma [m^2/s]."""
+        torque_strip = info["inviscid_scale"] * strip_moment + _x_moment(
+            self.strip_points(t), info["viscous_force"])
+        np_ = -force[..., 0] / self.widths
+        tp_ = torque_strip / (self.radii * self.widths)  # equivalent in-plane load at r
+        if self.symmetric:
+            np_ = jnp.broadcast_to(np_, (self.num_blades, self.n))
+            tp_ = jnp.broadcast_to(tp_, (self.num_blades, self.n))
+        return {"Np": np_, "Tp": tp_, "thrust": jnp.sum(np_ * self.widths),
+                "torque": jnp.sum(tp_ * self.radii * self.widths),
+                "rotor_cl": info["cl"], "rotor_cd": info["cd"], "rotor_alpha": info["alpha"],
+                "rotor_gamma": gam[:, -1, :]}
+
 
 class WingGroup(Group):
     """A wing, fixed in the rotor frame or plunging z(t) = h0 sin(w t) (positive up)."""
 
-    kind = "wing"
     #: Wings keep the forces on all bound legs, as PteraSoftware (the reference of the wing tests).
     chordwise_leg_forces = True
     #: a wing's last ring ends along the free stream behind the trailing edge: that part of
@@ -202,6 +221,11 @@ class WingGroup(Group):
             return jnp.zeros_like(points)
         h0, w = self.plunge
         return jnp.zeros_like(points) + jnp.array([0.0, 0.0, 1.0]) * (h0 * w * jnp.cos(w * t))
+
+    def load_outputs(self, t, force, strip_moment, info, gam):
+        """wing_force (3,) [N] (sum over strips), wing_strip_force (n, 3) [N], wing_strip_cl (n,)."""
+        return {"wing_force": force.sum(axis=(0, 1)), "wing_strip_force": force[0],
+                "wing_strip_cl": info["cl"][0]}
 
 
 # ---- influence matrices ---------------------------------------------------------------------
@@ -321,6 +345,137 @@ def _columns_to_strips(col):
     return strips.at[:, 0].add(0.5 * col[:, 0]).at[:, -1].add(0.5 * col[:, -1])
 
 
+def _wake_segments(groups, wakes, core2_fn, row_ages):
+    """The wake segments of every group (images included), in group order."""
+    parts = []
+    for g, w, ages in zip(groups, wakes, row_ages):
+        parts.append(g.with_images(grid_segments_by_row(w.nodes, w.gamma, core2_fn, ages)))
+    return Segments.concatenate(parts)
+
+
+def _wake_segment_ranges(groups, capacities, active, offset):
+    """[start, length] of the live prefix of every (group, image, surface) wake grid."""
+    rows, off = [], offset
+    for g, cap, act in zip(groups, capacities, active):
+        per = (cap + 1) * (2 * g.n + 1)
+        live = wake_prefix_length(act, g.n)
+        for _ in range(g.images.shape[0] * g.num_stored):
+            rows.append(jnp.stack([jnp.asarray(off, jnp.int64), live.astype(jnp.int64)]))
+            off += per
+    return jnp.stack(rows)
+
+
+def _wake_node_ranges(groups, capacities, active, offset):
+    """[start, length] of the live node rows 0..active of every stored wake surface."""
+    rows, off = [], offset
+    for g, cap, act in zip(groups, capacities, active):
+        per = cap * (g.n + 1)
+        live = jnp.minimum(act + 1, cap) * (g.n + 1)
+        for _ in range(g.num_stored):
+            rows.append(jnp.stack([jnp.asarray(off, jnp.int64), live.astype(jnp.int64)]))
+            off += per
+    return jnp.stack(rows)
+
+
+def _bound_segments(groups, geoms, gammas):
+    """The bound segments of every group with their bound cores (images included)."""
+    parts = []
+    for g, geo, gam in zip(groups, geoms, gammas):
+        s = grid_segments(geo.ring_nodes, gam)
+        s = Segments(s.a, s.b, s.gamma, g.bound_segment_core2())
+        parts.append(g.with_images(s))
+    return Segments.concatenate(parts)
+
+
+def _split(values, shapes):
+    """Flat (sum of prod(shape[:-1]), 3) values cut into arrays of the given shapes."""
+    out, off = [], 0
+    for shp in shapes:
+        cnt = math.prod(shp[:-1])
+        out.append(values[off:off + cnt].reshape(shp))
+        off += cnt
+    return out
+
+
+def _wake_induced_rhs(ctx: StepContext, geoms, mids, wsegs, wranges, t):
+    """Step 2: the right-hand side per group (flat) from the kinematic and wake-induced normal
+    velocity at the collocation points, and the wake-induced velocity (S, n, 3) per group at
+    one point per strip (the first row's 1/4-chord midpoints: the effective inflow of the strip
+    corrections)."""
+    shapes = []
+    for geo, (sm, _, _, _) in zip(geoms, mids):
+        shapes += [geo.collocation.shape, sm[:, 0].shape]
+    targets = jnp.concatenate([_flat(x) for geo, (sm, _, _, _) in zip(geoms, mids)
+                               for x in (geo.collocation, sm[:, 0])])
+    p1 = _split(induced_velocity(targets, wsegs, ctx.block, segment_ranges=wranges), shapes)
+    rhs = []
+    for gi, (g, geo) in enumerate(zip(ctx.groups, geoms)):
+        v = g.kinematic(geo.collocation, t) + p1[2 * gi]
+        rhs.append(-jnp.sum(v * geo.normals, axis=-1).reshape(-1))
+    return rhs, p1[1::2]
+
+
+def _total_induced(ctx: StepContext, geoms, mids, gammas, wakes, wsegs, capacities, active):
+    """Steps 4-5: one kernel call for the total induced velocity (bound and wake) at the load
+    points and, with a free wake, at the wake nodes. Returns per group the velocities at its
+    spanwise and chordwise leg midpoints, then (free wake) per group at its wake nodes."""
+    groups = ctx.groups
+    bsegs = _bound_segments(groups, geoms, gammas)
+    shapes, targets = [], []
+    for sm, _, cm, _ in mids:
+        shapes += [sm.shape, cm.shape]
+        targets += [_flat(sm), _flat(cm)]
+    num_bound_targets = sum(x.shape[0] for x in targets)
+    if ctx.free_wake:
+        for w in wakes:
+            shapes.append(w.nodes[:, :-1].shape)
+            targets.append(_flat(w.nodes[:, :-1]))
+    tranges = jnp.array([[0, num_bound_targets]], dtype=jnp.int64)
+    if ctx.free_wake:
+        tranges = jnp.concatenate([tranges, _wake_node_ranges(groups, capacities, active, num_bound_targets)])
+    sranges = jnp.concatenate([jnp.array([[0, bsegs.size]], dtype=jnp.int64),
+                               _wake_segment_ranges(groups, capacities, active, bsegs.size)])
+    return _split(induced_velocity(jnp.concatenate(targets), Segments.concatenate([bsegs, wsegs]),
+                                   ctx.block, target_ranges=tranges, segment_ranges=sranges), shapes)
+
+
+def _group_loads(ctx: StepContext, g: Group, geo, mid, gam, gam_prev, v_s, v_c, wake_inflow, t):
+    """Step 4 for one group: inviscid strip loads with the total velocities ``v_s``, ``v_c``
+    induced at its leg midpoints, strip corrections, and the group's outputs
+    (:meth:`Group.load_outputs`)."""
+    sm, sv, cm, cv = mid
+    kin_s, kin_c = g.kinematic(sm, t), g.kinematic(cm, t)
+    strip, strip_moment = _inviscid_strip_loads(g, ctx.air, ctx.dt, geo, gam, gam_prev, sm, sv, cm, cv,
+                                                kin_s + v_s, kin_c + v_c)
+    span_dir = geo.ring_nodes[:, 0, 1:] - geo.ring_nodes[:, 0, :-1]
+    span_dir = span_dir / jnp.linalg.norm(span_dir, axis=-1, keepdims=True)
+    v_kin_strip = kin_s[:, 0]
+    v_eff_strip = kin_s[:, 0] + wake_inflow
+    force, info = apply_strip_corrections(
+        ctx.corrections, strip, gam[:, -1, :], v_kin_strip, v_eff_strip, span_dir,
+        g.chords, g.widths, ctx.air, g.coefficients, g.max_lift, g.alpha_zero_lift)
+    return g.load_outputs(t, force, strip_moment, info, gam)
+
+
+def _shed_wakes(ctx: StepContext, wakes, node_velocities, gammas, t):
+    """Step 5: convect the wake nodes (velocities at t_n: ``node_velocities`` per group with a
+    free wake, the prescribed speeds otherwise), push the wakes back one row and shed the
+    trailing-edge rings of ``gammas``."""
+    new_wakes = []
+    for gi, (g, w) in enumerate(zip(ctx.groups, wakes)):
+        shp = w.nodes[:, :-1].shape
+        if ctx.free_wake:
+            induced = node_velocities[gi]
+            if ctx.axial_only:
+                induced = induced * X_HAT
+            vel = g.freestream + induced
+        else:
+            vel = jnp.broadcast_to(ctx.prescribed_speeds[gi], shp)
+        te_next = g.geometry(t + ctx.dt).ring_nodes[:, -1]
+        new_wakes.append(shed_and_convect(w, vel, ctx.dt, te_next, gammas[gi][:, -1, :]))
+    return new_wakes
+
+
 def make_step(ctx: StepContext, capacities, num_initial=0):
     """The scan body for wakes of the given ring capacities (static per group).
 
@@ -330,151 +485,32 @@ def make_step(ctx: StepContext, capacities, num_initial=0):
     nodes exist so far (``target_ranges``/``segment_ranges``) and the native kernel skips the
     empty preallocated slots (exact: they carry zero circulation and reach no result).
     """
-    groups, dt, air = ctx.groups, ctx.dt, ctx.air
+    groups, dt = ctx.groups, ctx.dt
     row_ages = [jnp.arange(c + 1) * dt for c in capacities]
-
-    def wake_segments(wakes):
-        parts = []
-        for g, w, ages in zip(groups, wakes, row_ages):
-            parts.append(g.with_images(grid_segments_by_row(w.nodes, w.gamma, ctx.core2_fn, ages)))
-        return Segments.concatenate(parts)
-
-    def wake_segment_ranges(active, offset):
-        """[start, length] of the live prefix of every (group, image, surface) wake grid."""
-        rows, off = [], offset
-        for g, cap, act in zip(groups, capacities, active):
-            per = (cap + 1) * (2 * g.n + 1)
-            live = wake_prefix_length(act, g.n)
-            for _ in range(g.images.shape[0] * g.num_stored):
-                rows.append(jnp.stack([jnp.asarray(off, jnp.int64), live.astype(jnp.int64)]))
-                off += per
-        return jnp.stack(rows)
-
-    def wake_node_ranges(active, offset):
-        """[start, length] of the live node rows 0..active of every stored wake surface."""
-        rows, off = [], offset
-        for g, cap, act in zip(groups, capacities, active):
-            per = cap * (g.n + 1)
-            live = jnp.minimum(act + 1, cap) * (g.n + 1)
-            for _ in range(g.num_stored):
-                rows.append(jnp.stack([jnp.asarray(off, jnp.int64), live.astype(jnp.int64)]))
-                off += per
-        return jnp.stack(rows)
-
-    def bound_segments(geoms, gammas):
-        parts = []
-        for g, geo, gam in zip(groups, geoms, gammas):
-            s = grid_segments(geo.ring_nodes, gam)
-            s = Segments(s.a, s.b, s.gamma, g.bound_segment_core2())
-            parts.append(g.with_images(s))
-        return Segments.concatenate(parts)
-
-    def split(values, shapes):
-        out, off = [], 0
-        for shp in shapes:
-            cnt = math.prod(shp[:-1])
-            out.append(values[off:off + cnt].reshape(shp))
-            off += cnt
-        return out
 
     def step(carry, index):
         wakes, gamma_prev, t = carry
         active = [jnp.minimum(num_initial + index, cap) for cap in capacities]
+        # 1. surfaces at t_n
         geoms = [g.geometry(t) for g in groups]
         mids = [segment_midpoints(geo.ring_nodes, None if g.trailing_offset_is_bound else geo.trailing_edge)
                 for g, geo in zip(groups, geoms)]
-        wsegs = wake_segments(wakes)
-        wranges = wake_segment_ranges(active, 0)
-
-        # 2. wake-induced velocity at the collocation points and at one point per strip
-        #    (the first row's 1/4-chord midpoints: effective inflow of the strip corrections)
-        shapes1 = []
-        for geo, (sm, _, _, _) in zip(geoms, mids):
-            shapes1 += [geo.collocation.shape, sm[:, 0].shape]
-        tg1 = jnp.concatenate([_flat(x) for geo, (sm, _, _, _) in zip(geoms, mids)
-                               for x in (geo.collocation, sm[:, 0])])
-        p1 = split(induced_velocity(tg1, wsegs, ctx.block, segment_ranges=wranges), shapes1)
-        rhs = []
-        for gi, (g, geo) in enumerate(zip(groups, geoms)):
-            v = g.kinematic(geo.collocation, t) + p1[2 * gi]
-            rhs.append(-jnp.sum(v * geo.normals, axis=-1).reshape(-1))
-
-        # 3. solve
+        wsegs = _wake_segments(groups, wakes, ctx.core2_fn, row_ages)
+        wranges = _wake_segment_ranges(groups, capacities, active, 0)
+        # 2. right-hand side; 3. solve
+        rhs, wake_inflow = _wake_induced_rhs(ctx, geoms, mids, wsegs, wranges, t)
         gam_flat = _solve(ctx, geoms, rhs)
         gammas = [gf.reshape(g.num_stored, g.m, g.n) for g, gf in zip(groups, gam_flat)]
-
-        # 4.+5. one kernel call: total induced velocity at the load points and the wake nodes
-        bsegs = bound_segments(geoms, gammas)
-        shapes2 = []
-        tg2 = []
-        for sm, _, cm, _ in mids:
-            shapes2 += [sm.shape, cm.shape]
-            tg2 += [_flat(sm), _flat(cm)]
-        num_bound_targets = sum(x.shape[0] for x in tg2)
-        if ctx.free_wake:
-            for w in wakes:
-                shapes2.append(w.nodes[:, :-1].shape)
-                tg2.append(_flat(w.nodes[:, :-1]))
-        tranges = jnp.array([[0, num_bound_targets]], dtype=jnp.int64)
-        if ctx.free_wake:
-            tranges = jnp.concatenate([tranges, wake_node_ranges(active, num_bound_targets)])
-        sranges = jnp.concatenate([jnp.array([[0, bsegs.size]], dtype=jnp.int64),
-                                   wake_segment_ranges(active, bsegs.size)])
-        p2 = split(induced_velocity(jnp.concatenate(tg2), Segments.concatenate([bsegs, wsegs]),
-                                    ctx.block, target_ranges=tranges, segment_ranges=sranges), shapes2)
+        # 4. loads, 5. convection and shedding (one kernel call for both)
+        vel = _total_induced(ctx, geoms, mids, gammas, wakes, wsegs, capacities, active)
         out = {}
-        for gi, (g, geo, (sm, sv, cm, cv), gam, gp) in enumerate(zip(groups, geoms, mids, gammas, gamma_prev)):
-            v_s, v_c = p2[2 * gi], p2[2 * gi + 1]
-            kin_s, kin_c = g.kinematic(sm, t), g.kinematic(cm, t)
-            g_span, g_chord = grid_segment_strengths(gam)
-            # trailing-edge line: bound aft segment (-Gamma_TE) plus the front segment of
-            # wake row 0 (+Gamma_TE of the previous step), as PteraSoftware 5.1
-            g_span = g_span.at[:, -1].add(gp[:, -1])
-            strip, strip_moment = _inviscid_strip_loads(g, air, dt, geo, gam, gp, sm, sv, cm, cv,
-                                                        kin_s + v_s, kin_c + v_c)
-            span_dir = geo.ring_nodes[:, 0, 1:] - geo.ring_nodes[:, 0, :-1]
-            span_dir = span_dir / jnp.linalg.norm(span_dir, axis=-1, keepdims=True)
-            v_kin_strip = kin_s[:, 0]
-            v_eff_strip = kin_s[:, 0] + p1[2 * gi + 1]
-            force, info = apply_strip_corrections(
-                ctx.corrections, strip, gam[:, -1, :], v_kin_strip, v_eff_strip, span_dir,
-                g.chords, g.widths, air, g.coefficients, g.max_lift, g.alpha_zero_lift)
-            if g.kind == "rotor":
-                # shaft torque (> 0 opposes the rotation about -x) = x-moment of the loads
-                torque_strip = info["inviscid_scale"] * strip_moment + _x_moment(
-                    g.strip_points(t), info["viscous_force"])
-                np_ = -force[..., 0] / g.widths
-                tp_ = torque_strip / (g.radii * g.widths)  # equivalent in-plane load at r
-                if g.symmetric:
-                    np_ = jnp.broadcast_to(np_, (g.num_blades, g.n))
-                    tp_ = jnp.broadcast_to(tp_, (g.num_blades, g.n))
-                out["Np"], out["Tp"] = np_, tp_
-                out["thrust"] = jnp.sum(np_ * g.widths)
-                out["torque"] = jnp.sum(tp_ * g.radii * g.widths)
-                out["rotor_cl"], out["rotor_cd"], out["rotor_alpha"] = info["cl"], info["cd"], info["alpha"]
-                out["rotor_gamma"] = gam[:, -1, :]
-            else:
-                out["wing_force"] = force.sum(axis=(0, 1))
-                out["wing_strip_force"] = force[0]
-                out["wing_strip_cl"] = info["cl"][0]
-
-        # 5. convection (velocities at the wake nodes at t_n) and shedding
-        new_wakes = []
-        for gi, (g, w) in enumerate(zip(groups, wakes)):
-            shp = w.nodes[:, :-1].shape
-            if ctx.free_wake:
-                induced = p2[2 * len(groups) + gi]
-                if ctx.axial_only:
-                    induced = induced * X_HAT
-                vel = g.freestream + induced
-            else:
-                vel = jnp.broadcast_to(ctx.prescribed_speeds[gi], shp)
-            te_next = g.geometry(t + dt).ring_nodes[:, -1]
-            new_wakes.append(shed_and_convect(w, vel, dt, te_next, gammas[gi][:, -1, :]))
+        for gi, (g, geo, mid, gam, gp) in enumerate(zip(groups, geoms, mids, gammas, gamma_prev)):
+            out.update(_group_loads(ctx, g, geo, mid, gam, gp, vel[2 * gi], vel[2 * gi + 1], wake_inflow[gi], t))
+        new_wakes = _shed_wakes(ctx, wakes, vel[2 * len(groups):], gammas, t)
         return (tuple(new_wakes), tuple(gammas), t + dt), out
 
     return step
 
 
-__all__ = ["RotorGroup", "WingGroup", "StepContext", "make_step", "influence_matrix",
+__all__ = ["Group", "RotorGroup", "WingGroup", "StepContext", "make_step", "influence_matrix",
            "segment_midpoints"]

@@ -2,7 +2,8 @@
 
 Usage::
 
-    sim = pj.uvlm.simulate(rotor=rotor, ..., snapshot_steps=(0, 20, 40))
+    sim = pj.uvlm.simulate(rotor=rotor, ...,
+                           numerics=pj.uvlm.LatticeNumerics(snapshot_steps=(0, 20, 40)))
     from proprotor_jax.uvlm import vtk
     paths = vtk.export_snapshots(sim, "out/uvlm")   # one .vtk file per snapshot
 
