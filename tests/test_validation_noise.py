@@ -28,6 +28,8 @@ assert (the achieved bands, so that a change in either direction is seen):
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from conftest import REFERENCE
@@ -53,9 +55,15 @@ def contour_te_thickness():
     return float(max(gaps)) * tab.tip_radius
 
 
-OPTIONS = ac.RotorBroadbandOptions(
-    num_azimuths=32, tripped=False, tip=ac.TipVortex("round"), te_thickness=contour_te_thickness()
-)
+@functools.cache
+def broadband_options():
+    """The DJI chain's BPM options (read from the reference geometry on first use, so that a
+    missing ../shared fails the tests that need it, not the collection)."""
+    if not GEOMETRY.is_file():
+        pytest.fail(f"reference data not found at {GEOMETRY} (set PROPROTOR_SHARED)")
+    return ac.RotorBroadbandOptions(
+        num_azimuths=32, tripped=False, tip=ac.TipVortex("round"), te_thickness=contour_te_thickness()
+    )
 
 
 def read_pairs(name):
@@ -108,7 +116,7 @@ def test_bemt_chain_against_the_dji9443_at_5400_rpm():
     sol = pj.bemt.solve(rotor, v_inf=0.0, omega=OMEGA, air=AIR)
     x = mics()
     total = ac.bemt_total_noise(
-        rotor, sol, OMEGA, 0.0, x, AIR, observer_moves_with_rotor=False, broadband_options=OPTIONS
+        rotor, sol, OMEGA, 0.0, x, AIR, observer_moves_with_rotor=False, broadband_options=broadband_options()
     )
     hist = ac.steady_rotor_noise(rotor, sol.Np, sol.Tp, OMEGA, 0.0, x, False, AIR)
     bands, (oaspl, dba), tones = band_errors(total), overall_errors(total), tone_errors(hist)
@@ -127,7 +135,7 @@ def test_bemt_chain_against_the_dji9443_at_5400_rpm():
         rotor.twist,
         0.0 * rotor.twist,
     )
-    bb = ac.rotor_broadband_noise(pitch, OMEGA, 0.0, 2, x, False, AIR, OPTIONS)
+    bb = ac.rotor_broadband_noise(pitch, OMEGA, 0.0, 2, x, False, AIR, broadband_options())
     flow = ac.combine_tonal_broadband(hist, bb)
     fb, fd = band_errors(flow), overall_errors(flow)[1]
     print(f"FLOWUnsteady input: bands {fb.round(1)} (mean {fb.mean():+.2f}); dBA {fd.round(1)}")
@@ -153,7 +161,7 @@ def test_lattice_chain_against_the_dji9443_at_5400_rpm():
     )
     x = mics()
     total = ac.lattice_total_noise(
-        rotor, sim, x, AIR, observer_moves_with_rotor=False, broadband_options=OPTIONS
+        rotor, sim, x, AIR, observer_moves_with_rotor=False, broadband_options=broadband_options()
     )
     hist = ac.unsteady_rotor_noise(rotor, sim.Np[-18:], sim.Tp[-18:], OMEGA, 0.0, x, False, AIR)
     bands, (oaspl, dba), tones = band_errors(total), overall_errors(total), tone_errors(hist)
