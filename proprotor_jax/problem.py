@@ -177,7 +177,10 @@ def rotor_aerodynamics(rotor, omega, settings: CaseSettings, details: bool = Fal
         numerics = uvlm.LatticeNumerics(num_revolutions=settings.num_revolutions,
                                         steps_per_revolution=settings.steps_per_revolution,
                                         num_chord=settings.num_chordwise_panels,
-                                        wake_velocity=settings.wake_velocity)
+                                        wake_velocity=settings.wake_velocity,
+                                        span_spacing=settings.span_spacing,
+                                        span_strips=(None if settings.span_spacing == "stations"
+                                                     else settings.num_stations))
         sim = uvlm.simulate(rotor=rotor, wing=_case_wing(settings), v_inf=v_inf, omega=omega, air=air,
                             corrections=corrections, numerics=numerics)
         last = slice(-settings.steps_per_revolution, None)

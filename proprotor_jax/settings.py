@@ -99,6 +99,9 @@ class CaseSettings:
     num_revolutions: int = 3
     steps_per_revolution: int = 20
     num_chordwise_panels: int = 4
+    # the lattice's spanwise strips, one per analysis station ("stations": at the stations;
+    # "tip_cosine": num_stations strips clustered at the tip, see uvlm.LatticeNumerics)
+    span_spacing: str = "stations"
     wing: bool = False
     wing_side: int = -1
     # wake convection: "full" induced velocity, or "axial" (its x component only, VSPAERO's
@@ -143,6 +146,8 @@ class CaseSettings:
             raise ValueError(f"method must be 'slsqp' or 'auglag', got {self.method!r}")
         if self.wing and self.model != "uvlm":
             raise ValueError("wing = true needs model = 'uvlm'")
+        if self.span_spacing not in ("stations", "tip_cosine"):
+            raise ValueError(f"span_spacing must be 'stations' or 'tip_cosine', got {self.span_spacing!r}")
         if self.wake_velocity not in ("full", "axial"):
             raise ValueError(f"wake_velocity must be 'full' or 'axial', got {self.wake_velocity!r}")
         if self.wing_side not in (-1, 1):

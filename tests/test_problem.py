@@ -192,6 +192,8 @@ def test_bad_input(case1, tmp_path):
         CaseSettings(initial_rpm=12000.0)
     with pytest.raises(ValueError, match="wake_velocity"):
         CaseSettings(wake_velocity="radial")
+    with pytest.raises(ValueError, match="span_spacing"):
+        CaseSettings(span_spacing="cosine")  # hub-clustered strips break the energy balance
 
 
 def test_result_file_roundtrip_as_initial_design(case1, tmp_path):
