@@ -177,17 +177,21 @@ def test_bad_noise_settings_name_the_file_and_key(tmp_path, line, key):
 
 
 def test_configs_differ_from_their_sources_only_where_stated():
-    """case5_total_noise = case5 + noise_metric; case1_total_noise = that with model "bemt"."""
+    """case5_total_noise = case5 + noise_metric + a warm start at the case-5 optimum with the
+    baseline as the reference; case1_total_noise = that with model "bemt" from the baseline."""
     from proprotor_jax.problem import case_settings
 
     base = case_settings("case5")
     total = case_settings("case5_total_noise")
     bemt = case_settings("case1_total_noise")
+    assert total.initial_design.endswith("results/case5/result.json")
     assert total == base.replace(
-        name="case5_total_noise", description=total.description, noise_metric="total_dba"
+        name="case5_total_noise", description=total.description, noise_metric="total_dba",
+        initial_design=total.initial_design, reference_design="baseline",
     )
     assert bemt == total.replace(
-        name="case1_total_noise", description=bemt.description, model="bemt"
+        name="case1_total_noise", description=bemt.description, model="bemt",
+        initial_design="baseline", reference_design=None,
     )
 
 
