@@ -31,7 +31,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from proprotor_jax.geometry import TIP_RADIUS  # noqa: E402
 from proprotor_jax.optimizers.history import read_history  # noqa: E402
 from proprotor_jax.problem import DesignProblem, analyze, design_from_scaled  # noqa: E402
 
@@ -83,12 +82,12 @@ def main(argv=None) -> int:
     ax[0, 1].set(xlabel="iteration", ylabel="thrust [N]", title="thrust")
     for model, color in (("uvlm", "C0"), ("bemt", "C1")):
         for d, style, label in ((finals[model][0], ":", "initial"), (finals[model][1], "-", "final")):
-            r = d["radii"] / TIP_RADIUS
+            r = d["radii"] / prob.settings.rotor.tip_radius
             ax[1, 0].plot(r, d["Np"], style, color=color, label=f"{model.upper()} {label}")
             ax[1, 1].plot(r, d["Tp"], style, color=color, label=f"{model.upper()} {label}")
             ax[0, 2].plot(r, d["cl"], style, color=color, label=f"{model.upper()} {label}")
     for d, style, label in ((finals["bemt"][0], ":", "initial"), (finals["bemt"][1], "-", "final")):
-        r = d["radii"] / TIP_RADIUS
+        r = d["radii"] / prob.settings.rotor.tip_radius
         ax[1, 2].plot(r, np.rad2deg(d["alpha"]), style, color="C1", label=f"BEMT alpha {label}")
         ax[1, 2].plot(r, 100 * d["cd"], style, color="C2", label=f"BEMT 100 cd {label}")
     ax[1, 0].set(xlabel="r / R_tip", ylabel="Np [N/m]", title="normal loading (per blade)")

@@ -36,8 +36,8 @@ ROOT = pathlib.Path(__file__).resolve().parent
 NUM_AZIMUTHS = 36
 
 
-def committed_design(label: str) -> pj.Design:
-    return problem.design_from_result(ROOT / "results" / label / "result.json")
+def committed_design(label: str, settings) -> pj.Design:
+    return problem.design_from_result(ROOT / "results" / label / "result.json", settings.rotor)
 
 
 def ring_of_observers(microphone, num_azimuths: int):
@@ -53,7 +53,7 @@ def levels(design, settings, observers):
     """OASPL [dB] at the observers from the unsteady last-revolution loads and from their time
     mean, and the peak-to-peak load variation relative to the mean (largest over the stations)."""
     out = problem.aerodynamics_and_noise(design, settings, with_oaspl=False, details=True)
-    rotor = pj.rotor_from_design(design, num_stations=settings.num_stations)
+    rotor = problem.case_rotor(design, settings)
     air = pj.Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
     np_t, tp_t = np.asarray(out["Np_t"]), np.asarray(out["Tp_t"])
     mean_np = np.broadcast_to(np_t.mean(axis=0, keepdims=True), np_t.shape)
@@ -70,8 +70,8 @@ def main():
     ap.add_argument("--design", default="case6", help="committed result folder under experiments/results")
     ap.add_argument("--out", default=str(ROOT / "results" / "installed_directivity"))
     args = ap.parse_args()
-    design = committed_design(args.design)
     with_wing = problem.case_settings("case6")
+    design = committed_design(args.design, with_wing)
     configurations = {"with the wing": with_wing, "isolated": dataclasses.replace(with_wing, wing=False)}
     observers, betas = ring_of_observers(with_wing.observer, NUM_AZIMUTHS)
     rows = {}

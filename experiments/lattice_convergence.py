@@ -37,10 +37,11 @@ REFINEMENTS = {
 }
 
 
-def design_of(label: str) -> pj.Design:
+def design_of(label: str, case) -> pj.Design:
+    """The baseline of the case's rotor, or a committed result's final design on it."""
     if label == "baseline":
-        return pj.baseline_design()
-    return design_from_result(ROOT / "results" / label / "result.json")
+        return case.rotor.baseline_design(case.initial_rpm)
+    return design_from_result(ROOT / "results" / label / "result.json", case.rotor)
 
 
 @eqx.filter_jit
@@ -75,7 +76,7 @@ def main():
         if label != "baseline" and not (ROOT / "results" / label / "result.json").is_file():
             print(f"{label}: no committed result, skipped")
             continue
-        design = design_of(label)
+        design = design_of(label, case)
         t0 = time.time()
         base = evaluate(design, air, case.v_inf, **SETTINGS)
         rows[label] = {"settings": dict(thrust=base[0], torque=base[1])}

@@ -23,8 +23,8 @@ import numpy as np
 
 import proprotor_jax as pj
 from proprotor_jax import design_noise
-from proprotor_jax.geometry import CONTROL_POINT_FRACTIONS, TIP_RADIUS, rpm_to_omega
-from proprotor_jax.problem import case_settings, rotor_aerodynamics
+from proprotor_jax.geometry import rpm_to_omega
+from proprotor_jax.problem import case_rotor, case_settings, rotor_aerodynamics
 
 RESULTS = pathlib.Path(__file__).resolve().parent / "results"
 CASES = {
@@ -34,18 +34,18 @@ CASES = {
 MODEL_NAMES = {"bemt": "BEMT", "uvlm": "vortex-lattice"}
 
 
-def design_of(summary):
-    """The Design of a result.json "initial" / "final" record (rpm, chord_cp, twist_cp)."""
-    cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
+def design_of(summary, settings):
+    """The Design of a result.json "initial" / "final" record (rpm, chord_cp, twist_cp) on
+    the control points of the case's rotor."""
     return pj.Design(
-        rpm_to_omega(summary["rpm"]), summary["chord_cp"], summary["twist_cp"], cp_radii
+        rpm_to_omega(summary["rpm"]), summary["chord_cp"], summary["twist_cp"], settings.rotor.cp_radii
     )
 
 
 def breakdown(settings, design):
     """{component: (OASPL [dB], dBA)} at the settings' microphone for a Design, with the
     settings' model (BEMT, or the lattice over its last revolution)."""
-    rotor = pj.rotor_from_design(design, num_stations=settings.num_stations)
+    rotor = case_rotor(design, settings)
     air = pj.Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
     aero = rotor_aerodynamics(rotor, design.omega, settings)["aero"]
     common = dict(
@@ -72,9 +72,9 @@ def main():
     # none of their own); the total-noise case's model settings
     settings = case_settings(cases[1])
     records = {c: json.loads((RESULTS / c / "result.json").read_text()) for c in cases}
-    rows = {"initial design": breakdown(settings, design_of(records[cases[0]]["initial"]))}
+    rows = {"initial design": breakdown(settings, design_of(records[cases[0]]["initial"], settings))}
     for case, rec in records.items():
-        rows[f"{case} optimum"] = breakdown(settings, design_of(rec["final"]))
+        rows[f"{case} optimum"] = breakdown(settings, design_of(rec["final"], settings))
     out = pathlib.Path(args.out) if args.out else RESULTS / cases[1]
     out.mkdir(parents=True, exist_ok=True)
     (out / "breakdown.json").write_text(json.dumps(rows, indent=1) + "\n")

@@ -58,6 +58,10 @@ def __getattr__(name):
         from .problem import DesignProblem
 
         return DesignProblem
+    if name in ("CaseSettings", "RotorConfig"):
+        from . import settings
+
+        return getattr(settings, name)
     if name in ("optimize", "SLSQP", "AugmentedLagrangian", "OptimizationProblem"):
         from . import optimizers
 

@@ -84,15 +84,15 @@ def _optimize(args) -> int:
 def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
     """Record the case settings beside the history; refuse to resume a history written under
     different settings (a changed config would otherwise mix two problems in one history)."""
-    import dataclasses
-
-    current = _portable(json.loads(json.dumps(dataclasses.asdict(settings))), path.parent)  # tuples -> lists
+    current = _portable(settings.to_json(), path.parent)  # tuples -> lists
     if resume and path.is_file():
         stored = _portable(json.loads(path.read_text()), path.parent)
-        # a setting added after the history was written counts as its default there
-        defaults = json.loads(json.dumps(dataclasses.asdict(type(settings)())))
+        # a setting added after the history was written counts as its default there (a
+        # history from before [rotor] existed was written for the default, the study's rotor)
+        defaults = type(settings)().to_json()
         stored = {**{k: v for k, v in defaults.items() if k not in stored}, **stored}
-        changed = sorted(k for k in set(stored) | set(current) if stored.get(k) != current.get(k))
+        a, b = _comparable(stored, path.parent), _comparable(current, path.parent)
+        changed = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
         # the iteration limit and method may change between passes; the problem may not
         changed = [k for k in changed if k not in ("maxiter", "method")]
         if changed:
@@ -109,7 +109,26 @@ def _portable(settings: dict, folder: pathlib.Path) -> dict:
         value = settings.get(key)
         if isinstance(value, str) and pathlib.Path(value).is_absolute():
             settings[key] = os.path.relpath(value, folder.resolve())
+    rotor = settings.get("rotor")
+    if isinstance(rotor, dict) and isinstance(rotor.get("polar"), str) and pathlib.Path(rotor["polar"]).is_absolute():
+        settings["rotor"] = {**rotor, "polar": os.path.relpath(rotor["polar"], folder.resolve())}
     return settings
+
+
+def _comparable(settings: dict, folder: pathlib.Path) -> dict:
+    """Portable settings with the rotor's polar file stood for by its content (SHA-256), so
+    that the same polar at another path (the package's copy, a config's data folder) compares
+    equal and an edited polar file does not."""
+    import hashlib
+
+    rotor = settings.get("rotor")
+    if not (isinstance(rotor, dict) and isinstance(rotor.get("polar"), str)):
+        return settings
+    polar = pathlib.Path(rotor["polar"])
+    polar = polar if polar.is_absolute() else folder.resolve() / polar
+    if not polar.is_file():
+        return settings
+    return {**settings, "rotor": {**rotor, "polar": "sha256:" + hashlib.sha256(polar.read_bytes()).hexdigest()}}
 
 
 def _write_figures(prob, x, history, record, method, out: pathlib.Path):
@@ -151,13 +170,13 @@ def _spectrum_figure(prob, x, path) -> str:
     """Pressure spectrum at the case's microphone (steady loads of the case's model)."""
     from . import acoustics
     from .atmosphere import Atmosphere
-    from .geometry import rotor_from_design
     from .plotting.acoustics import plot_spectrum
+    from .problem import case_rotor
 
     s = prob.settings
     d = prob.details(x)
     design = prob.design_from_x(x)
-    rotor = rotor_from_design(design, num_stations=s.num_stations)
+    rotor = case_rotor(design, s)
     air = Atmosphere(s.density, s.speed_of_sound, s.viscosity)
     hist = acoustics.steady_rotor_noise(rotor, Np=d["Np"], Tp=d["Tp"], omega=float(design.omega), v_inf=s.v_inf,
                                         observer=s.observer, observer_moves_with_rotor=s.observer_moves_with_rotor,
@@ -199,7 +218,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="proprotor-jax", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("optimize", help="run a design optimization from a TOML config")
-    p.add_argument("config", help="experiments/caseN.toml or a case name such as case1")
+    p.add_argument("config", help="path of a TOML config (e.g. experiments/case1.toml), or in a "
+                                  "source checkout a case name of experiments/ such as case1")
     p.add_argument("--out", required=True, help="output folder: history.jsonl, result.json, figures")
     p.add_argument("--method", choices=("slsqp", "auglag"), default=None, help="override the config's method")
     p.add_argument("--resume", action="store_true", help="continue from the last record of history.jsonl")

@@ -21,7 +21,11 @@ from .airfoil import Polar, naca0012
 from .spline import pchip
 from .validation import as_concrete_array, check_count, is_concrete
 
-# The reference study's propeller (docs/studies.md).
+# The reference study's propeller (docs/studies.md), a documented example: a study's rotor is
+# described by its config ([rotor], proprotor_jax.settings.RotorConfig). These numbers are the
+# defaults of RotorConfig (the rotor of CaseSettings() and of a config without [rotor]) and of
+# the public helpers that build the study's propeller without a config (baseline_design,
+# rotor_from_design's defaults, Design without cp_radii).
 TIP_RADIUS = 0.3048  # m (24 in diameter)
 HUB_RADIUS = 0.06096  # m (0.2 R_tip)
 BASELINE_CHORD = 0.0381  # m (1.5 in)
@@ -236,14 +240,17 @@ def rotor_from_design(
     hub_radius: float = HUB_RADIUS,
     tip_radius: float = TIP_RADIUS,
     num_blades: int = NUM_BLADES,
+    precone: float = 0.0,
 ) -> Rotor:
     """The rotor of a :class:`Design`: PCHIP chord and twist through the control points,
-    evaluated at :func:`default_stations`. Differentiable in the design's arrays."""
+    evaluated at :func:`default_stations`; ``polar`` (default :func:`naca0012`), radii [m],
+    blade count and precone [rad] as :class:`Rotor` takes them (the defaults are the study's
+    propeller). Differentiable in the design's arrays."""
     radii = default_stations(num_stations, hub_radius, tip_radius)
     chord = pchip(design.cp_radii, design.chord_cp, radii)
     twist = pchip(design.cp_radii, design.twist_cp, radii)
     return Rotor(radii=radii, chord=chord, twist=twist, hub_radius=hub_radius, tip_radius=tip_radius,
-                 num_blades=num_blades, polar=naca0012() if polar is None else polar)
+                 num_blades=num_blades, polar=naca0012() if polar is None else polar, precone=precone)
 
 
 __all__ = [

@@ -13,8 +13,9 @@ own model::
     prob.get_val("efficiency")
 
 Inputs (physical units, as :class:`proprotor_jax.Design`): ``omega`` [rad/s], ``chord_cp``
-(6,) [m], ``twist_cp`` (6,) [rad] at the case's control-point radii (0.2 .. 1.0 R_tip). Their
-default values are the case's initial design.
+(n_cp,) [m], ``twist_cp`` (n_cp,) [rad] at the control-point radii of the case's rotor
+(``settings.rotor``; 6 points at 0.2 .. 1.0 R_tip in the study). Their default values are the
+case's initial design.
 
 Outputs: ``efficiency`` [-], ``thrust`` [N], ``torque`` [N m], ``oaspl`` [dB re 20 uPa at the
 case's microphone], ``chord_curvature`` and ``twist_curvature`` (the normalized KS measures of
@@ -41,30 +42,26 @@ import jax.numpy as jnp
 import numpy as np
 import openmdao.api as om
 
-from .geometry import CONTROL_POINT_FRACTIONS, TIP_RADIUS, Design, rpm_to_omega
+from .geometry import Design, rpm_to_omega
 from .optimizers.ties import separate_ties  # noqa: F401  (public here for OpenMDAO users)
-from .problem import analyze, experiments_dir, load_initial_design
-from .settings import CaseSettings
+from .problem import analyze, load_initial_design
+from .problem import case_settings as _problem_case_settings
+from .settings import CaseSettings, CompileKey
 
 #: Every output the component can provide, in this order.
 OUTPUTS = ("efficiency", "thrust", "torque", "oaspl", "chord_curvature", "twist_curvature")
 _UNITS = {"efficiency": None, "thrust": "N", "torque": "N*m", "oaspl": None,
           "chord_curvature": None, "twist_curvature": None}
 _INPUTS = ("omega", "chord_cp", "twist_cp")
-NUM_CP = len(CONTROL_POINT_FRACTIONS)
 
 
 def case_settings(case, **overrides) -> CaseSettings:
-    """CaseSettings of a case name ("case1" .. "case6", "case1_noise"), a TOML path, or a
-    CaseSettings; keyword overrides replace fields (as ``DesignProblem.from_case``)."""
+    """CaseSettings of a TOML config path, a CaseSettings, or (in a source checkout) a case
+    name of experiments/ ("case1" .. "case6", "case1_noise"); keyword overrides replace fields
+    (as ``DesignProblem.from_case``)."""
     if isinstance(case, CaseSettings):
-        settings = case
-    else:
-        path = pathlib.Path(case)
-        if not path.suffix:
-            path = experiments_dir() / f"{case}.toml"
-        settings = CaseSettings.from_toml(path)
-    return settings.replace(**overrides) if overrides else settings
+        return case.replace(**overrides) if overrides else case
+    return _problem_case_settings(str(pathlib.Path(case)), **overrides)
 
 
 def physical_bounds(settings: CaseSettings) -> dict:
@@ -75,14 +72,20 @@ def physical_bounds(settings: CaseSettings) -> dict:
             "twist_cp": tuple(float(v) for v in settings.twist_bounds)}
 
 
-@functools.lru_cache(maxsize=16)
 def compiled_analysis(settings: CaseSettings, names: tuple):
     """The jit-compiled ``(omega, chord_cp, twist_cp) -> (values (k,), (d/domega (k,),
-    d/dchord_cp (k, 6), d/dtwist_cp (k, 6)))`` of the outputs ``names`` of
-    :func:`proprotor_jax.problem.analyze`. Cached per (settings, names): every component of
-    the same case shares one compilation."""
+    d/dchord_cp (k, n_cp), d/dtwist_cp (k, n_cp)))`` of the outputs ``names`` of
+    :func:`proprotor_jax.problem.analyze`. Cached per (the settings'
+    :meth:`~proprotor_jax.settings.CaseSettings.compile_key`, names): every component of the
+    same model shares one compilation."""
+    return _analysis_program(settings.compile_key(), tuple(names))
+
+
+@functools.lru_cache(maxsize=16)
+def _analysis_program(key: CompileKey, names: tuple):
+    settings = key.settings
     with_oaspl = "oaspl" in names
-    cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
+    cp_radii = settings.rotor.cp_radii
 
     def outputs(omega, chord_cp, twist_cp):
         out = analyze(Design(omega, chord_cp, twist_cp, cp_radii=cp_radii), settings, with_oaspl=with_oaspl)
@@ -123,11 +126,12 @@ class DesignComponent(om.ExplicitComponent):
         self.output_names = tuple(n for n in OUTPUTS if n in names)  # fixed order
         self.settings = case_settings(self.options["case"], **(self.options["overrides"] or {}))
         self.initial_design = load_initial_design(self.settings)
-        self.cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
+        self.cp_radii = self.settings.rotor.cp_radii
         d = self.initial_design
+        fractions = ", ".join(f"{f:g}" for f in self.settings.rotor.control_point_fractions)
         self.add_input("omega", val=float(d.omega), units="rad/s", desc="rotation rate")
         self.add_input("chord_cp", val=np.asarray(d.chord_cp), units="m",
-                       desc="chord control points at 0.2, 0.36, ..., 1.0 R_tip")
+                       desc=f"chord control points at {fractions} R_tip")
         self.add_input("twist_cp", val=np.asarray(d.twist_cp), units="rad",
                        desc="twist control points (from the plane of rotation)")
         for name in self.output_names:

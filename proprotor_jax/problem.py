@@ -53,21 +53,17 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import bemt
-from .airfoil import naca0012
 from .atmosphere import Atmosphere
 from .constraints import ks_max, ks_min, second_derivative
 from .geometry import (
-    BASELINE_CHORD,
-    CONTROL_POINT_FRACTIONS,
-    TIP_RADIUS,
     Design,
-    baseline_design,
+    Rotor,
     omega_to_rpm,
     rotor_from_design,
     rpm_to_omega,
 )
 from .performance import propulsive_efficiency
-from .settings import CaseSettings
+from .settings import CaseSettings, CompileKey, RotorConfig
 
 try:  # the acoustic model is optional at import time (cases without noise still run)
     from . import acoustics as _acoustics
@@ -75,7 +71,6 @@ try:  # the acoustic model is optional at import time (cases without noise still
 except ImportError:  # pragma: no cover - exercised only while the acoustics package is absent
     _acoustics = design_noise = None
 
-NUM_CP = len(CONTROL_POINT_FRACTIONS)
 #: Names of the scalar outputs of :func:`analyze`, in the order of the output vector.
 OUTPUT_NAMES = ("efficiency", "thrust", "torque", "power", "oaspl", "chord_curvature", "twist_curvature")
 
@@ -112,8 +107,18 @@ def aerodynamics_and_noise(design: Design, settings: CaseSettings, with_oaspl: b
     per-station loads and section data too. Everything else :func:`analyze` reports follows
     from these three numbers and the design (:func:`derived_outputs`), which is why the
     compiled Jacobian needs reverse passes for these three only."""
-    rotor = rotor_from_design(design, num_stations=settings.num_stations, polar=naca0012())
+    rotor = case_rotor(design, settings)
     return rotor_aerodynamics_and_noise(rotor, design.omega, settings, with_oaspl, details)
+
+
+def case_rotor(design: Design, settings: CaseSettings) -> Rotor:
+    """The :class:`~proprotor_jax.Rotor` of a design in a case: PCHIP chord and twist at the
+    case's ``num_stations`` stations between the hub and tip radii of ``settings.rotor``, with
+    its blade count, precone and polar. Differentiable in the design's arrays."""
+    r = settings.rotor
+    return rotor_from_design(design, num_stations=settings.num_stations, polar=r.polar_table(),
+                             hub_radius=r.hub_radius, tip_radius=r.tip_radius, num_blades=r.num_blades,
+                             precone=r.precone)
 
 
 def station_inputs(design: Design, settings: CaseSettings):
@@ -121,15 +126,15 @@ def station_inputs(design: Design, settings: CaseSettings):
     [rad/s], then the PCHIP chord [m] and twist [rad] at the n blade stations. The models are
     smooth in these; the kinks of PCHIP's limiter (tied control points) live in the map from
     the control points to them."""
-    rotor = rotor_from_design(design, num_stations=settings.num_stations, polar=naca0012())
+    rotor = case_rotor(design, settings)
     return jnp.concatenate([jnp.reshape(design.omega, (1,)), rotor.chord, rotor.twist])
 
 
 def _rotor_from_station_inputs(z, settings: CaseSettings):
-    """(rotor, omega) of a :func:`station_inputs` vector z: the rotor ``rotor_from_design``
+    """(rotor, omega) of a :func:`station_inputs` vector z: the rotor :func:`case_rotor`
     builds (stations, hub, tip, blades, polar), with z's chord and twist."""
     n = settings.num_stations
-    template = rotor_from_design(baseline_design(), num_stations=n, polar=naca0012())
+    template = case_rotor(settings.rotor.baseline_design(settings.initial_rpm), settings)
     rotor = eqx.tree_at(lambda r: (r.chord, r.twist), template, (z[1:1 + n], z[1 + n:]))
     return rotor, z[0]
 
@@ -232,11 +237,12 @@ def derived_outputs(design: Design, settings: CaseSettings, thrust, torque, oasp
     """Power [W], efficiency [-] and the concavity measures from the design and the model's
     thrust [N], torque [N m] (and OASPL [dB], passed through): the cheap part of
     :func:`analyze`."""
-    rotor = rotor_from_design(design, num_stations=settings.num_stations, polar=naca0012())
+    rotor = case_rotor(design, settings)
     power = torque * design.omega
     efficiency = propulsive_efficiency(thrust, torque, design.omega, settings.v_inf)
-    chord_curv = second_derivative(rotor.chord, rotor.radii) * TIP_RADIUS**2 / BASELINE_CHORD
-    twist_curv = second_derivative(rotor.twist, rotor.radii) * TIP_RADIUS**2
+    tip, reference_chord = settings.rotor.tip_radius, settings.rotor.reference_chord
+    chord_curv = second_derivative(rotor.chord, rotor.radii) * tip**2 / reference_chord
+    twist_curv = second_derivative(rotor.twist, rotor.radii) * tip**2
     # "conservative": the aggregate never understates a violation (chord KS_max above the max,
     # twist KS_min below the min); "permissive": both shifted by ln(n)/rho toward the feasible
     # side, exact when the curvature is equal at every station (a plateau)
@@ -266,9 +272,15 @@ def _station_concavity_rows(design: Design, settings: CaseSettings):
     return jnp.concatenate([d["chord_d2"][1:-1], -d["twist_d2"][1:-1]])
 
 
-@functools.lru_cache(maxsize=32)
 def _compiled_station_concavity(settings: CaseSettings):
     """jit(x -> (rows, d rows / dx)) for concavity_form "stations" (forward mode: 13 inputs)."""
+    return _station_concavity_program(settings.compile_key())
+
+
+@functools.lru_cache(maxsize=32)
+def _station_concavity_program(key: CompileKey):
+    settings = key.settings
+
     def rows(x):
         return _station_concavity_rows(design_from_scaled(x, settings), settings)
 
@@ -280,8 +292,9 @@ def _case_wing(settings: CaseSettings):  # pragma: no cover - needs the vortex-l
         return None
     from . import uvlm
 
-    return uvlm.Wing.rectangle(span=2 * TIP_RADIUS, chord=0.919 * TIP_RADIUS, incidence=np.deg2rad(5.0),
-                               tip_leading_edge=(TIP_RADIUS / 4, 0.0, 0.0), side=settings.wing_side)
+    tip = settings.rotor.tip_radius
+    return uvlm.Wing.rectangle(span=2 * tip, chord=0.919 * tip, incidence=np.deg2rad(5.0),
+                               tip_leading_edge=(tip / 4, 0.0, 0.0), side=settings.wing_side)
 
 
 # ---------------------------------------------------------------------------------------
@@ -300,11 +313,16 @@ class _Cache:
 
 
 def case_settings(case: str, **overrides) -> CaseSettings:
-    """The settings of ``experiments/<case>.toml`` or of a path to a TOML config, with keyword
-    overrides; validated, nothing compiled."""
+    """The settings of a path to a TOML config, or (a repository convenience) of a case name
+    of the source checkout's ``experiments/<case>.toml`` (:func:`experiments_dir`), with
+    keyword overrides; validated, nothing compiled."""
     path = pathlib.Path(case)
     if not path.suffix:
-        path = experiments_dir() / f"{case}.toml"
+        folder = experiments_dir()
+        path = folder / f"{case}.toml"
+        if not path.is_file():
+            raise ValueError(f"config: no case {case!r} at {str(path)!r} (a case name is looked up "
+                             f"in a source checkout's experiments/; give the path of a TOML config)")
     settings = CaseSettings.from_toml(path)
     return settings.replace(**overrides) if overrides else settings
 
@@ -329,7 +347,8 @@ class DesignProblem:
         self._with_oaspl = settings.acoustic
         self._report_oaspl = settings.track_oaspl and acoustics_available()
         self._lower_phys, self._span_phys = _physical_bounds(settings)
-        self._cp_radii = TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS)
+        self._num_cp = settings.rotor.num_control_points
+        self._cp_radii = settings.rotor.cp_radii
         self._initial_design = initial_design if initial_design is not None else load_initial_design(settings)
         self._x0 = self._scaled_within_bounds(self._initial_design, "initial design")
         # resolved before compilation so that a bad reference fails fast
@@ -377,9 +396,19 @@ class DesignProblem:
 
     # ---- construction helpers ----------------------------------------------------------
     @classmethod
+    def from_config(cls, path, **overrides) -> "DesignProblem":
+        """The problem of the TOML config at ``path`` (its rotor, polar and design sources
+        resolved relative to the config file); keyword overrides replace settings fields.
+        ValueError naming the file and the key on bad input, before any compilation."""
+        settings = CaseSettings.from_toml(path)
+        return cls(settings.replace(**overrides) if overrides else settings)
+
+    @classmethod
     def from_case(cls, case: str, **overrides) -> "DesignProblem":
-        """The problem of ``experiments/<case>.toml`` ("case1" .. "case6", "case1_noise")
-        or of a path to a TOML config; keyword overrides replace settings fields."""
+        """Repository convenience: the problem of ``experiments/<case>.toml`` of a source
+        checkout ("case1" .. "case6", "case1_noise", ...; see :func:`experiments_dir`), or of
+        a path to a TOML config (as :meth:`from_config`); keyword overrides replace settings
+        fields."""
         return cls(case_settings(case, **overrides))
 
     @property
@@ -389,11 +418,13 @@ class DesignProblem:
 
     @property
     def num_variables(self) -> int:
-        return 1 + 2 * NUM_CP
+        """1 + 2 n_cp: rpm, then the chord and twist control points of the case's rotor."""
+        return 1 + 2 * self._num_cp
 
     def control_point_groups(self):
         """Index groups of the design vector that are PCHIP control points of one curve."""
-        return [list(range(1, 1 + NUM_CP)), list(range(1 + NUM_CP, 1 + 2 * NUM_CP))]
+        n = self._num_cp
+        return [list(range(1, 1 + n)), list(range(1 + n, 1 + 2 * n))]
 
     def control_point_bends(self):
         """Per control_point_groups curve, the way a plateau of tied control points is bent
@@ -422,7 +453,8 @@ class DesignProblem:
     def design_from_x(self, x) -> Design:
         x = self.check_x(x)
         p = self.physical_from_x(x)
-        return Design(rpm_to_omega(p[0]), p[1 : 1 + NUM_CP], p[1 + NUM_CP :], cp_radii=self._cp_radii)
+        n = self._num_cp
+        return Design(rpm_to_omega(p[0]), p[1 : 1 + n], p[1 + n :], cp_radii=self._cp_radii)
 
     def x_from_design(self, design: Design) -> np.ndarray:
         p = np.concatenate([[float(omega_to_rpm(design.omega))], np.asarray(design.chord_cp),
@@ -659,11 +691,13 @@ class DesignProblem:
 
 
 def _physical_bounds(settings: CaseSettings):
-    """(lower, upper - lower) of the 13 physical variables: rpm, chord_cp [m], twist_cp [rad]."""
-    lo = np.concatenate([[settings.rpm_bounds[0]], np.full(NUM_CP, settings.chord_bounds[0]),
-                         np.full(NUM_CP, settings.twist_bounds[0])])
-    hi = np.concatenate([[settings.rpm_bounds[1]], np.full(NUM_CP, settings.chord_bounds[1]),
-                         np.full(NUM_CP, settings.twist_bounds[1])])
+    """(lower, upper - lower) of the 1 + 2 n_cp physical variables: rpm, chord_cp [m],
+    twist_cp [rad]."""
+    n = settings.rotor.num_control_points
+    lo = np.concatenate([[settings.rpm_bounds[0]], np.full(n, settings.chord_bounds[0]),
+                         np.full(n, settings.twist_bounds[0])])
+    hi = np.concatenate([[settings.rpm_bounds[1]], np.full(n, settings.chord_bounds[1]),
+                         np.full(n, settings.twist_bounds[1])])
     return lo, hi - lo
 
 
@@ -671,19 +705,20 @@ def design_from_scaled(x, settings: CaseSettings) -> Design:
     """The :class:`~proprotor_jax.geometry.Design` of a scaled design vector.
 
     Args:
-        x: (13,) scaled design vector in [0, 1] (rpm, chord_cp[6], twist_cp[6]); traceable, and
+        x: (1 + 2 n_cp,) scaled design vector in [0, 1] (rpm, chord_cp[n_cp], twist_cp[n_cp],
+            n_cp = ``settings.rotor.num_control_points``; 13 for the study); traceable, and
             values outside [0, 1] map affinely beyond the bounds (no clipping).
         settings: the case, whose ``rpm_bounds``, ``chord_bounds`` [m] and ``twist_bounds``
             [rad] define the map p = lower + (upper - lower) x.
 
     Returns:
-        Design with omega [rad/s], chord_cp [m], twist_cp [rad] at the study's control-point
-        radii. Differentiable in ``x``.
+        Design with omega [rad/s], chord_cp [m], twist_cp [rad] at the control-point radii of
+        ``settings.rotor``. Differentiable in ``x``.
     """
+    n = settings.rotor.num_control_points
     lower, span = _physical_bounds(settings)
     p = jnp.asarray(lower) + jnp.asarray(span) * x
-    return Design(rpm_to_omega(p[0]), p[1 : 1 + NUM_CP], p[1 + NUM_CP :],
-                  cp_radii=TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS))
+    return Design(rpm_to_omega(p[0]), p[1 : 1 + n], p[1 + n :], cp_radii=settings.rotor.cp_radii)
 
 
 def _output_vector(x, primary, settings: CaseSettings, with_oaspl: bool):
@@ -709,7 +744,6 @@ def _chained_jacobian(x, primary, d_primary_dz, settings: CaseSettings, with_oas
     return outputs(x, primary), d_x + d_p @ (d_primary_dz @ dz_dx)
 
 
-@functools.lru_cache(maxsize=32)
 def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool, report_oaspl: bool):
     """The full compiled function of a case: x (13,) -> one flat float64 array, the
     concatenation of outputs (7,), d outputs / dx (7, 13) row-major, reported OASPL [dB] (1,)
@@ -717,8 +751,10 @@ def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool, rep
     their derivatives with respect to the station inputs (n_primary, 1 + 2 n) row-major
     (n_primary = 3 with ``with_oaspl``, else 2). One array: one transfer to the host.
 
-    Cached by the (frozen, hashable) settings, so every DesignProblem of the same case in a
-    process shares one compilation. One forward pass of the model and one vectorized reverse
+    Cached by the settings' :meth:`~proprotor_jax.settings.CaseSettings.compile_key`, so every
+    DesignProblem of the same model in a process shares one compilation (an edit of the
+    name, the description, the design sources, the targets or the optimizer options compiles
+    nothing). One forward pass of the model and one vectorized reverse
     pass over its primary outputs only (thrust, torque and, when constrained, OASPL: two or
     three cotangents, not seven), taken with respect to the model's own inputs
     (:func:`station_inputs`); the geometry and the outputs derived from the primary ones
@@ -727,6 +763,12 @@ def _compiled_outputs_and_jacobian(settings: CaseSettings, with_oaspl: bool, rep
     a PCHIP kink (the one-sided tie check) cost no model run
     (:meth:`DesignProblem.one_sided_gradients`).
     """
+    return _outputs_and_jacobian_program(settings.compile_key(), with_oaspl, report_oaspl)
+
+
+@functools.lru_cache(maxsize=32)
+def _outputs_and_jacobian_program(key: CompileKey, with_oaspl: bool, report_oaspl: bool):
+    settings = key.settings
     primary_names = ("thrust", "torque", "oaspl") if with_oaspl else ("thrust", "torque")
     # OASPL for the reports, when it is not a constraint: computed in the same forward pass
     # from the same loads, never differentiated (no cotangent), so it costs the F1A forward
@@ -780,19 +822,29 @@ def _bemt_noise_station_derivatives(z, settings: CaseSettings):
     return jnp.concatenate([thrust_torque, level[None]]), dz.at[2].add(dnoise_dz)
 
 
-@functools.lru_cache(maxsize=32)
 def _compiled_oaspl(settings: CaseSettings):
     """jit(x (13,) -> the case's noise metric [dB], forward only): the reported OASPL of a
-    BEMT case, shared by every DesignProblem of the case in a process."""
+    BEMT case, shared by every DesignProblem of the model in a process."""
+    return _oaspl_program(settings.compile_key())
+
+
+@functools.lru_cache(maxsize=32)
+def _oaspl_program(key: CompileKey):
+    settings = key.settings
     return jax.jit(lambda x: analyze(design_from_scaled(x, settings), settings, with_oaspl=True)["oaspl"])
 
 
-@functools.lru_cache(maxsize=32)
 def _compiled_values(settings: CaseSettings, with_oaspl: bool, report_oaspl: bool):
     """The value-only compiled function of a case: x (13,) -> (8,) float64, the outputs
     (OUTPUT_NAMES) then the reported OASPL [dB] (NaN unless ``report_oaspl`` and not
     ``with_oaspl``). The forward pass of :func:`_compiled_outputs_and_jacobian` without its
     reverse pass: what a line search's trial points need."""
+    return _values_program(settings.compile_key(), with_oaspl, report_oaspl)
+
+
+@functools.lru_cache(maxsize=32)
+def _values_program(key: CompileKey, with_oaspl: bool, report_oaspl: bool):
+    settings = key.settings
     reported = report_oaspl and not with_oaspl
 
     def values(x):
@@ -806,9 +858,14 @@ def _compiled_values(settings: CaseSettings, with_oaspl: bool, report_oaspl: boo
     return jax.jit(values)
 
 
-@functools.lru_cache(maxsize=32)
 def _compiled_chained_jacobian(settings: CaseSettings, with_oaspl: bool):
     """jit of :func:`_chained_jacobian` (geometry only: compiles and runs in milliseconds)."""
+    return _chained_jacobian_program(settings.compile_key(), with_oaspl)
+
+
+@functools.lru_cache(maxsize=32)
+def _chained_jacobian_program(key: CompileKey, with_oaspl: bool):
+    settings = key.settings
     return jax.jit(lambda x, primary, d_primary_dz: _chained_jacobian(x, primary, d_primary_dz,
                                                                       settings, with_oaspl))
 
@@ -829,29 +886,35 @@ def _design_from_source(source: str, settings: CaseSettings, argument: str) -> D
     """"baseline" (the study's propeller at settings.initial_rpm) or the final design of a
     result.json; ``argument`` names the setting in error messages."""
     if source == "baseline":
-        base = baseline_design()
-        return Design(rpm_to_omega(settings.initial_rpm), base.chord_cp, base.twist_cp, base.cp_radii)
+        return settings.rotor.baseline_design(settings.initial_rpm)
     path = pathlib.Path(source)
     if not path.is_file():
         raise ValueError(f"{argument}: no result file at {str(path)!r}")
-    return design_from_result(path)
+    return design_from_result(path, settings.rotor)
 
 
-def design_from_result(path) -> Design:
+def design_from_result(path, rotor: RotorConfig | None = None) -> Design:
     """The ``final`` design (rpm, chord_cp [m], twist_cp [rad]) of a result.json that
-    ``proprotor-jax optimize`` wrote, on the study's control-point radii.
+    ``proprotor-jax optimize`` wrote, on the control-point radii of ``rotor`` (the case's
+    ``settings.rotor``; default ``RotorConfig()``, the study's propeller).
 
     Raises:
-        ValueError: naming ``path`` when it is not a file.
+        ValueError: naming ``path`` when it is not a file or its design has another number
+            of control points than ``rotor``.
     """
+    rotor = RotorConfig() if rotor is None else rotor
     path = pathlib.Path(path)
     if not path.is_file():
         raise ValueError(f"path: no result file at {str(path)!r}")
     final = json.loads(path.read_text())["final"]
-    return Design(rpm_to_omega(final["rpm"]), final["chord_cp"], final["twist_cp"],
-                  TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS))
+    if len(final["chord_cp"]) != rotor.num_control_points:
+        raise ValueError(f"path: {str(path)!r} holds {len(final['chord_cp'])} control points per curve, "
+                         f"the rotor {rotor.num_control_points}")
+    return Design(rpm_to_omega(final["rpm"]), final["chord_cp"], final["twist_cp"], rotor.cp_radii)
 
 
 def experiments_dir() -> pathlib.Path:
-    """The repository's experiments/ folder (configs of the study's cases)."""
+    """Repository convenience: the experiments/ folder of a source checkout (the configs of
+    the study's cases), the folder beside the package. It does not exist in a non-editable
+    install; there, give configs by path (:meth:`DesignProblem.from_config`)."""
     return pathlib.Path(__file__).resolve().parents[1] / "experiments"

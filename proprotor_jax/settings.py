@@ -1,23 +1,43 @@
 """Case settings: everything about a design study that is fixed while the optimizer runs.
 
-A :class:`CaseSettings` is a frozen, hashable dataclass (static under ``jit``): the model
-choice, the operating point, the air, the constraint switches, the microphone and the solver
-discretizations. The design (what is differentiated) lives separately in the design vector.
+A :class:`CaseSettings` is a frozen, hashable dataclass (static under ``jit``): the rotor
+(:class:`RotorConfig`: blades, radii, airfoil polar, control-point placement, baseline
+design), the model choice, the operating point, the air, the constraint switches, the
+microphone and the solver discretizations. The design (what is differentiated) lives
+separately in the design vector.
 
-``from_toml`` reads the experiment configs in ``experiments/`` (see ``experiments/case1.toml``
-for every key with its unit); unknown keys are an error so that a typo cannot be ignored.
+``from_toml`` reads a TOML config (see ``experiments/case1.toml`` for every key with its unit
+and docs/howto.md for the ``[rotor]`` section); unknown keys are an error so that a typo cannot
+be ignored, and every error names the config file and the key.
+
+Compilation: :meth:`CaseSettings.model_key` is the part of the settings that the compiled
+functions depend on; the others (:data:`HOST_FIELDS`: labels, design sources, targets applied
+on the host, optimizer options) can change without a recompilation.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import pathlib
 import tomllib
+from importlib import resources
 
 import numpy as np
 
-from .geometry import BASELINE_RPM
+from .airfoil import Polar
+from .geometry import (
+    BASELINE_CHORD,
+    BASELINE_RPM,
+    CONTROL_POINT_FRACTIONS,
+    GEOMETRIC_PITCH,
+    HUB_RADIUS,
+    NUM_BLADES,
+    TIP_RADIUS,
+    Design,
+    rpm_to_omega,
+)
 from .validation import check_count
 
 INCH = 0.0254
@@ -29,6 +49,216 @@ STUDY_MICROPHONE = (4.3456, 2.2735, 2.7095)
 NOISE_METRICS = ("tonal_oaspl", "total_oaspl", "total_dba")
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _number_tuple(value, key: str) -> tuple:
+    if not (isinstance(value, (list, tuple)) and all(_is_number(v) for v in value)):
+        raise ValueError(f"{key} must be a list of finite numbers, got {value!r}")
+    return tuple(float(v) for v in value)
+
+
+@functools.lru_cache(maxsize=16)
+def load_polar(path: str) -> Polar:
+    """The :class:`~proprotor_jax.Polar` of a polar file, read once per path: a ``.csv``
+    (long format, ``alpha_deg, Re, CL, CD``; :meth:`Polar.from_csv`) or a CCBlade-format
+    file in degrees (:meth:`Polar.from_file`). ValueError naming the path when it is missing."""
+    if path.lower().endswith(".csv"):
+        return Polar.from_csv(path)
+    return Polar.from_file(path, angle_unit="deg")
+
+
+def _packaged_study_polar() -> str:
+    return str(resources.files("proprotor_jax").joinpath("data/naca0012_neuralfoil_360.csv"))
+
+
+@dataclasses.dataclass(frozen=True)
+class RotorConfig:
+    """The rotor of a case: what the ``[rotor]`` section of a config describes (SI units).
+
+    Fields:
+        num_blades: B >= 1.
+        tip_radius, hub_radius: [m], 0 <= hub < tip.
+        precone_deg: blade precone [deg] (BEMT; the lattice needs 0).
+        polar: path of the airfoil polar file of every station (absolute once read from a
+            config, where it is relative to the config file): ``.csv`` long format or a
+            CCBlade-format file in degrees (:func:`load_polar`).
+        control_point_fractions: (n_cp,) radii r / R_tip of the chord and twist control
+            points (the same for both curves), strictly increasing, within the blade
+            (hub / tip <= r / R_tip <= 1); n_cp >= 2 sets the design vector's length 1 + 2 n_cp.
+        reference_chord: [m] > 0, the chord that normalizes the chord-curvature constraint
+            (c'' R_tip^2 / reference_chord).
+        baseline_chord_cp: (n_cp,) chord control points [m] of the baseline design.
+        baseline_twist_cp_deg: (n_cp,) twist control points [deg] of the baseline, or None
+            where ``baseline_pitch`` gives them.
+        baseline_pitch: geometric pitch P [m] of the baseline: twist_cp = atan(P / (2 pi r_cp))
+            [rad]; None where ``baseline_twist_cp_deg`` gives them. Exactly one of the two.
+
+    The baseline's rpm is the case's ``initial_rpm``. Frozen and hashable (part of the
+    compile-cache key of the case). Construction validates (ValueError naming the field);
+    :meth:`from_mapping` reads a config's ``[rotor]`` table.
+
+    The default instance is the reference study's 24-inch propeller (docs/studies.md), the
+    rotor of a config without a ``[rotor]`` section and of ``CaseSettings()``; its polar is the
+    package's copy of experiments/data/naca0012_neuralfoil_360.csv.
+    """
+
+    num_blades: int = NUM_BLADES
+    tip_radius: float = TIP_RADIUS
+    hub_radius: float = HUB_RADIUS
+    precone_deg: float = 0.0
+    polar: str = dataclasses.field(default_factory=_packaged_study_polar)
+    control_point_fractions: tuple = CONTROL_POINT_FRACTIONS
+    reference_chord: float = BASELINE_CHORD
+    baseline_chord_cp: tuple = (BASELINE_CHORD,) * len(CONTROL_POINT_FRACTIONS)
+    baseline_twist_cp_deg: tuple | None = None
+    baseline_pitch: float | None = GEOMETRIC_PITCH
+
+    #: the keys of a config's [rotor] table (and of its [rotor.baseline] sub-table)
+    KEYS = ("num_blades", "tip_radius", "hub_radius", "precone_deg", "polar",
+            "control_point_fractions", "num_control_points", "reference_chord", "baseline")
+    BASELINE_KEYS = ("chord_cp", "twist_cp_deg", "pitch")
+
+    def __post_init__(self):
+        if isinstance(self.num_blades, bool) or not isinstance(self.num_blades, int) or self.num_blades < 1:
+            raise ValueError(f"num_blades must be an integer >= 1, got {self.num_blades!r}")
+        for name in ("tip_radius", "reference_chord"):
+            v = getattr(self, name)
+            if not (_is_number(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number [m], got {v!r}")
+        if not (_is_number(self.hub_radius) and self.hub_radius >= 0):
+            raise ValueError(f"hub_radius must be a finite number >= 0 [m], got {self.hub_radius!r}")
+        if not self.hub_radius < self.tip_radius:
+            raise ValueError(f"hub_radius ({self.hub_radius} m) must be < tip_radius ({self.tip_radius} m)")
+        if not (_is_number(self.precone_deg) and abs(self.precone_deg) < 90):
+            raise ValueError(f"precone_deg must be a finite number in (-90, 90) [deg], got {self.precone_deg!r}")
+        if not isinstance(self.polar, str) or not pathlib.Path(self.polar).is_file():
+            raise ValueError(f"polar: no polar file at {self.polar!r}")
+        f = _number_tuple(self.control_point_fractions, "control_point_fractions")
+        if len(f) < 2 or not all(b > a for a, b in zip(f, f[1:])):
+            raise ValueError(f"control_point_fractions must be >= 2 strictly increasing r / R_tip, got {f}")
+        lowest = self.hub_radius / self.tip_radius
+        if f[0] < lowest - 1e-12 or f[-1] > 1.0 + 1e-12:
+            raise ValueError(f"control_point_fractions must lie on the blade, hub_radius / tip_radius = "
+                             f"{lowest:.6g} <= r / R_tip <= 1, got {f}")
+        chord = _number_tuple(self.baseline_chord_cp, "baseline.chord_cp")
+        if len(chord) != len(f) or not all(c > 0 for c in chord):
+            raise ValueError(f"baseline.chord_cp must be {len(f)} chords > 0 [m] (one per control point), "
+                             f"got {chord}")
+        if (self.baseline_twist_cp_deg is None) == (self.baseline_pitch is None):
+            raise ValueError("baseline: give exactly one of twist_cp_deg (a list) and pitch [m]")
+        if self.baseline_twist_cp_deg is not None:
+            twist = _number_tuple(self.baseline_twist_cp_deg, "baseline.twist_cp_deg")
+            if len(twist) != len(f):
+                raise ValueError(f"baseline.twist_cp_deg must have {len(f)} entries (one per control "
+                                 f"point), got {twist}")
+        elif not (_is_number(self.baseline_pitch) and self.baseline_pitch > 0):
+            raise ValueError(f"baseline.pitch must be a positive finite number [m], got {self.baseline_pitch!r}")
+
+    @property
+    def num_control_points(self) -> int:
+        return len(self.control_point_fractions)
+
+    @property
+    def cp_radii(self) -> np.ndarray:
+        """(n_cp,) control-point radii [m]."""
+        return self.tip_radius * np.asarray(self.control_point_fractions)
+
+    @property
+    def precone(self) -> float:
+        """Precone [rad]."""
+        return float(np.deg2rad(self.precone_deg))
+
+    def polar_table(self) -> Polar:
+        """The :class:`~proprotor_jax.Polar` of ``polar`` (read once per path)."""
+        return load_polar(self.polar)
+
+    def baseline_design(self, rpm: float) -> Design:
+        """The baseline design at ``rpm`` [rev/min] on this rotor's control points."""
+        cp_radii = self.cp_radii
+        if self.baseline_pitch is not None:
+            twist = np.arctan(self.baseline_pitch / (2.0 * np.pi * cp_radii))
+        else:
+            twist = np.deg2rad(np.asarray(self.baseline_twist_cp_deg))
+        return Design(rpm_to_omega(rpm), np.asarray(self.baseline_chord_cp), twist, cp_radii)
+
+    def to_json(self) -> dict:
+        """The fields as JSON values (lists for tuples), as settings.json stores them."""
+        return json_compatible(dataclasses.asdict(self))
+
+    @classmethod
+    def from_mapping(cls, table, folder: pathlib.Path) -> "RotorConfig":
+        """The rotor of a config's ``[rotor]`` table; ``polar`` is resolved relative to
+        ``folder`` (the config's folder). ValueError naming ``rotor.<key>``: unknown key,
+        wrong type, missing key or file, a failed check."""
+        if not isinstance(table, dict):
+            raise ValueError("rotor must be a [rotor] table")  # noqa: TRY004
+        unknown = sorted(set(table) - set(cls.KEYS))
+        if unknown:
+            raise ValueError(f"unknown keys in [rotor]: {unknown} (known: {list(cls.KEYS)})")
+        required = ("num_blades", "tip_radius", "hub_radius", "polar", "control_point_fractions",
+                    "reference_chord", "baseline")
+        missing = [k for k in required if k not in table]
+        if missing:
+            raise ValueError(f"rotor: missing keys {missing}")
+        baseline = table["baseline"]
+        if not isinstance(baseline, dict):
+            raise ValueError("rotor.baseline must be a [rotor.baseline] table")  # noqa: TRY004
+        unknown = sorted(set(baseline) - set(cls.BASELINE_KEYS))
+        if unknown:
+            raise ValueError(f"unknown keys in [rotor.baseline]: {unknown} (known: {list(cls.BASELINE_KEYS)})")
+        if "chord_cp" not in baseline:
+            raise ValueError("rotor.baseline: missing key chord_cp")
+        for key in ("tip_radius", "hub_radius", "precone_deg", "reference_chord"):
+            if key in table and not _is_number(table[key]):
+                raise ValueError(f"rotor.{key} must be a finite number, got {table[key]!r}")
+        if not isinstance(table["polar"], str) or not table["polar"]:
+            raise ValueError(f"rotor.polar must be a path (a string), got {table['polar']!r}")
+        polar = pathlib.Path(table["polar"])
+        polar = polar if polar.is_absolute() else (folder / polar).resolve()
+        if not polar.is_file():
+            raise ValueError(f"rotor.polar: no polar file at {str(polar)!r}")
+        fields = {}
+        try:
+            fractions = _number_tuple(table["control_point_fractions"], "control_point_fractions")
+            chord = _number_tuple(baseline["chord_cp"], "baseline.chord_cp")
+            twist = (None if "twist_cp_deg" not in baseline
+                     else _number_tuple(baseline["twist_cp_deg"], "baseline.twist_cp_deg"))
+        except ValueError as exc:
+            raise ValueError(f"rotor.{exc}") from exc
+        if "num_control_points" in table and table["num_control_points"] != len(fractions):
+            raise ValueError(f"rotor.num_control_points ({table['num_control_points']!r}) must equal the "
+                             f"number of control_point_fractions ({len(fractions)})")
+        fields.update(num_blades=table["num_blades"], tip_radius=float(table["tip_radius"]),
+                      hub_radius=float(table["hub_radius"]),
+                      precone_deg=float(table.get("precone_deg", 0.0)), polar=str(polar),
+                      control_point_fractions=fractions, reference_chord=float(table["reference_chord"]),
+                      baseline_chord_cp=chord, baseline_twist_cp_deg=twist,
+                      baseline_pitch=baseline.get("pitch"))
+        try:
+            return cls(**fields)
+        except ValueError as exc:
+            raise ValueError(f"rotor.{exc}") from exc
+
+
+def json_compatible(value):
+    """Tuples as lists, recursively (what json.dumps of the value reads back as)."""
+    if isinstance(value, dict):
+        return {k: json_compatible(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_compatible(v) for v in value]
+    return value
+
+
+#: CaseSettings fields that no compiled function reads: labels, where the start and reference
+#: designs come from, the targets the host applies to the outputs, the optimizer's options.
+#: They are left out of :meth:`CaseSettings.model_key`, so changing them does not recompile.
+HOST_FIELDS = ("name", "description", "initial_rpm", "initial_design", "reference_design",
+               "thrust_target", "oaspl_reduction_db", "method", "maxiter", "stationarity_tol",
+               "feasibility_tol")
+
+
 @dataclasses.dataclass(frozen=True)
 class CaseSettings:
     """Static description of one design case (SI units, angles in radians unless named _deg)."""
@@ -36,6 +266,8 @@ class CaseSettings:
     name: str = "case1"
     description: str = ""
     model: str = "bemt"  # "bemt" or "uvlm"
+    # the rotor: blades, radii, polar, control points, baseline ([rotor] of a config)
+    rotor: RotorConfig = dataclasses.field(default_factory=RotorConfig)
     # operating point and air
     v_inf: float = 0.11 * 340.294  # m/s, axial, toward the rotor
     density: float = 1.225
@@ -116,6 +348,11 @@ class CaseSettings:
     def __post_init__(self):
         if self.model not in ("bemt", "uvlm"):
             raise ValueError(f"model must be 'bemt' or 'uvlm', got {self.model!r}")
+        if not isinstance(self.rotor, RotorConfig):
+            raise ValueError(f"rotor must be a RotorConfig, got {type(self.rotor)}")  # noqa: TRY004
+        if self.model == "uvlm" and self.rotor.precone_deg != 0:
+            raise ValueError(f"rotor.precone_deg must be 0 with model = 'uvlm' (the lattice has no "
+                             f"precone), got {self.rotor.precone_deg}")
         for name in ("v_inf", "density", "speed_of_sound", "viscosity", "initial_rpm", "ks_rho"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -187,8 +424,25 @@ class CaseSettings:
     def twist_bounds(self):
         return tuple(np.deg2rad(self.twist_bounds_deg))
 
+    def model_key(self) -> tuple:
+        """((field, value), ...) of every field except :data:`HOST_FIELDS`: what the compiled
+        functions of a case depend on. Two settings with equal keys share their compilations
+        (an edit of the name, the description, a design source, a target or an optimizer
+        option compiles nothing)."""
+        return tuple((f.name, getattr(self, f.name)) for f in dataclasses.fields(self)
+                     if f.name not in HOST_FIELDS)
+
+    def to_json(self) -> dict:
+        """The settings as JSON values (tuples as lists, the rotor as a table), as
+        settings.json stores them."""
+        return json_compatible(dataclasses.asdict(self))
+
     def replace(self, **changes) -> "CaseSettings":
         return dataclasses.replace(self, **changes)
+
+    def compile_key(self) -> "CompileKey":
+        """This case as a key of the compiled-function caches (:class:`CompileKey`)."""
+        return CompileKey(self)
 
     @classmethod
     def from_toml(cls, path) -> "CaseSettings":
@@ -200,6 +454,11 @@ class CaseSettings:
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"config: {str(path)!r} is not valid TOML: {exc}") from exc
         flat = {}
+        if "rotor" in data:  # a table of its own (RotorConfig), not flattened
+            try:
+                flat["rotor"] = RotorConfig.from_mapping(data.pop("rotor"), path.parent)
+            except ValueError as exc:
+                raise ValueError(f"config {str(path)!r}: {exc}") from exc
         for section, values in data.items():
             if not isinstance(values, dict):
                 flat[section] = values
@@ -226,3 +485,30 @@ class CaseSettings:
             return cls(**flat)
         except ValueError as exc:  # name the file beside the key the check names
             raise ValueError(f"config {str(path)!r}: {exc}") from exc
+
+
+class CompileKey:
+    """A hashable stand-in for a :class:`CaseSettings` in the caches of compiled functions:
+    equal (and equally hashed) when the :meth:`~CaseSettings.model_key` of the settings is.
+
+    ``settings`` is the case it was made from; a cached function built from one key serves
+    every settings with an equal key, which is right because the compiled code reads no
+    :data:`HOST_FIELDS`.
+    """
+
+    __slots__ = ("settings", "_key")
+
+    def __init__(self, settings: CaseSettings):
+        if not isinstance(settings, CaseSettings):
+            raise ValueError(f"settings must be a CaseSettings, got {type(settings)}")
+        self.settings = settings
+        self._key = settings.model_key()
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, CompileKey) and self._key == other._key
+
+    def __hash__(self) -> int:
+        return hash(self._key)
+
+    def __repr__(self) -> str:
+        return f"CompileKey({self.settings.name!r})"

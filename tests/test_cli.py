@@ -1,6 +1,7 @@
 """The command line: optimize writes history, result.json and figures; evaluate prints JSON."""
 
 import json
+import shutil
 
 import pytest
 
@@ -39,6 +40,7 @@ def test_optimize_case1_writes_results(case1_problem, tmp_path, capsys):
     # refused (naming the changed key) instead of mixing two problems in one history
     assert json.loads((out / "settings.json").read_text())["ks_side"] == "conservative"
     changed = tmp_path / "case1_changed.toml"
+    shutil.copytree(EXPERIMENTS / "data", tmp_path / "data")  # the config's polar, beside it
     changed.write_text((EXPERIMENTS / "case1.toml").read_text().replace("ks_rho = 100.0", "ks_rho = 50.0"))
     assert main(["optimize", str(changed), "--out", str(out), "--resume", "--quiet"]) == 2
     err = capsys.readouterr().err
@@ -73,6 +75,7 @@ def test_optimize_warm_start_keeps_the_reference_targets(case1_problem, tmp_path
     the baseline as its reference and compares the figure with it."""
     start = EXPERIMENTS / "results" / "case1" / "result.json"
     config = tmp_path / "case1_warm.toml"
+    shutil.copytree(EXPERIMENTS / "data", tmp_path / "data")  # the config's polar, beside it
     text = (EXPERIMENTS / "case1.toml").read_text()
     assert 'initial_design = "baseline"' in text
     config.write_text(text.replace('initial_design = "baseline"',

@@ -12,8 +12,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..geometry import TIP_RADIUS  # noqa: E402
-
 INCH = 0.0254
 
 
@@ -33,15 +31,16 @@ def plot_design_comparison(prob, x_initial, x_final, path, title="", labels=("in
     r_fine = np.linspace(float(des_i.cp_radii[0]), float(des_i.cp_radii[-1]), 200)
     from ..spline import pchip
 
+    tip_radius = prob.settings.rotor.tip_radius
     for des, d, style, label in ((des_i, di, "--", labels[0]), (des_f, df, "-", labels[1])):
-        cp_r = np.asarray(des.cp_radii) / TIP_RADIUS
-        ax[0, 0].plot(r_fine / TIP_RADIUS, np.asarray(pchip(des.cp_radii, des.chord_cp, r_fine)) / INCH, style,
+        cp_r = np.asarray(des.cp_radii) / tip_radius
+        ax[0, 0].plot(r_fine / tip_radius, np.asarray(pchip(des.cp_radii, des.chord_cp, r_fine)) / INCH, style,
                       label=f"{label} ({float(des.rpm):.0f} rpm)")
         ax[0, 0].plot(cp_r, np.asarray(des.chord_cp) / INCH, "o", color=ax[0, 0].lines[-1].get_color())
-        ax[0, 1].plot(r_fine / TIP_RADIUS, np.rad2deg(np.asarray(pchip(des.cp_radii, des.twist_cp, r_fine))), style,
+        ax[0, 1].plot(r_fine / tip_radius, np.rad2deg(np.asarray(pchip(des.cp_radii, des.twist_cp, r_fine))), style,
                       label=label)
         ax[0, 1].plot(cp_r, np.rad2deg(np.asarray(des.twist_cp)), "o", color=ax[0, 1].lines[-1].get_color())
-        rr = d["radii"] / TIP_RADIUS
+        rr = d["radii"] / tip_radius
         ax[1, 0].plot(rr, d["Np"], style, label=label)
         ax[1, 1].plot(rr, d["Tp"], style, label=label)
         for a, key in ((ax[2, 0], "cl"), (ax[2, 1], "cd")):

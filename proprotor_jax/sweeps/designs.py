@@ -22,9 +22,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from ..geometry import CONTROL_POINT_FRACTIONS, TIP_RADIUS, Design, rpm_to_omega
-from ..problem import NUM_CP, OUTPUT_NAMES, DesignProblem, acoustics_available, analyze
-from ..settings import CaseSettings
+from ..geometry import Design, rpm_to_omega
+from ..problem import OUTPUT_NAMES, DesignProblem, acoustics_available, analyze
+from ..settings import CaseSettings, CompileKey
 
 #: name of the mesh axis the batch is split along
 BATCH_AXIS = "batch"
@@ -83,8 +83,9 @@ def evaluate_designs(case, xs, mesh: Mesh | None = None) -> dict:
 
     Args:
         case: CaseSettings, a DesignProblem (its settings) or a case name / config path.
-        xs: (n, 13) scaled design vectors (rpm, chord and twist control points, each scaled
-            by the case's bounds to [0, 1]; values outside extrapolate the bounds linearly).
+        xs: (n, 1 + 2 n_cp) scaled design vectors (rpm, the n_cp chord and n_cp twist control
+            points of the case's rotor, each scaled by the case's bounds to [0, 1]; values
+            outside extrapolate the bounds linearly; 13 columns for the study).
         mesh: a one-axis mesh (default: every device).
     Returns:
         {name: (n,) array} of ``OUTPUT_NAMES`` (efficiency [-], thrust [N], torque [N m],
@@ -93,26 +94,29 @@ def evaluate_designs(case, xs, mesh: Mesh | None = None) -> dict:
     """
     settings = _settings_of(case)
     xs = np.asarray(xs, dtype=np.float64)
-    if xs.ndim != 2 or xs.shape[1] != 1 + 2 * NUM_CP or not np.all(np.isfinite(xs)):
-        raise ValueError(f"xs: need finite scaled design vectors of shape (n, {1 + 2 * NUM_CP}), "
+    num_variables = 1 + 2 * settings.rotor.num_control_points
+    if xs.ndim != 2 or xs.shape[1] != num_variables or not np.all(np.isfinite(xs)):
+        raise ValueError(f"xs: need finite scaled design vectors of shape (n, {num_variables}), "
                          f"got shape {xs.shape}")
-    out = sharded_vmap(_design_analysis(settings), xs, mesh=mesh)
+    out = sharded_vmap(_design_analysis(settings.compile_key()), xs, mesh=mesh)
     if not acoustics_available():
         out["oaspl"] = np.full(xs.shape[0], np.nan)
     return out
 
 
 @functools.lru_cache(maxsize=32)
-def _design_analysis(settings: CaseSettings):
-    """x (13,) -> outputs of one design (one function per settings, so that _compiled's
-    cache holds one compilation per case)."""
+def _design_analysis(key: CompileKey):
+    """x (1 + 2 n_cp,) -> outputs of one design (one function per compile key of the
+    settings, so that _compiled's cache holds one compilation per model)."""
+    settings = key.settings
     lower, span = (jnp.asarray(a) for a in physical_bounds(settings))
-    cp_radii = jnp.asarray(TIP_RADIUS * np.asarray(CONTROL_POINT_FRACTIONS))
+    cp_radii = jnp.asarray(settings.rotor.cp_radii)
+    n = settings.rotor.num_control_points
     with_oaspl = acoustics_available()
 
     def one(x):
         p = lower + span * x
-        design = Design(rpm_to_omega(p[0]), p[1:1 + NUM_CP], p[1 + NUM_CP:], cp_radii=cp_radii)
+        design = Design(rpm_to_omega(p[0]), p[1:1 + n], p[1 + n:], cp_radii=cp_radii)
         out = analyze(design, settings, with_oaspl=with_oaspl)
         return dict({k: out[k] for k in OUTPUT_NAMES}, rpm=p[0])
 
@@ -120,13 +124,14 @@ def _design_analysis(settings: CaseSettings):
 
 
 def physical_bounds(settings: CaseSettings):
-    """(lower, upper - lower) of the 13 physical design variables (rpm, chord control points
-    [m], twist control points [rad]): the scaling of DesignProblem's x, without building
-    (compiling) the problem. tests/test_sweeps.py checks it against DesignProblem."""
-    lo = np.concatenate([[settings.rpm_bounds[0]], np.full(NUM_CP, settings.chord_bounds[0]),
-                         np.full(NUM_CP, settings.twist_bounds[0])])
-    hi = np.concatenate([[settings.rpm_bounds[1]], np.full(NUM_CP, settings.chord_bounds[1]),
-                         np.full(NUM_CP, settings.twist_bounds[1])])
+    """(lower, upper - lower) of the 1 + 2 n_cp physical design variables (rpm, chord control
+    points [m], twist control points [rad]): the scaling of DesignProblem's x, without
+    building (compiling) the problem. tests/test_sweeps.py checks it against DesignProblem."""
+    n = settings.rotor.num_control_points
+    lo = np.concatenate([[settings.rpm_bounds[0]], np.full(n, settings.chord_bounds[0]),
+                         np.full(n, settings.twist_bounds[0])])
+    hi = np.concatenate([[settings.rpm_bounds[1]], np.full(n, settings.chord_bounds[1]),
+                         np.full(n, settings.twist_bounds[1])])
     return lo, hi - lo
 
 

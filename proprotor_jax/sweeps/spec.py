@@ -15,9 +15,10 @@ optimization with its own folder. Sections (unknown sections and keys are an err
     12.0]``; a tuple field takes a list of lists: ``rpm_bounds = [[3000.0, 9000.0], [4000.0,
     9000.0]]``).
 ``[starts]``
-    start points of the optimizer in the scaled design box [0, 1]^13 (rpm, 6 chord and 6
-    twist control points, each scaled by its bounds): ``random`` seeded uniform points
-    (``seed``, default 0) in ``[low, high]^13`` (default [0, 1]), ``points`` listed points,
+    start points of the optimizer in the scaled design box [0, 1]^N (N = 1 + 2 n_cp: rpm and
+    the base config's n_cp chord and n_cp twist control points, each scaled by its bounds; 13
+    for the study): ``random`` seeded uniform points (``seed``, default 0) in
+    ``[low, high]^N`` (default [0, 1]), ``points`` listed points,
     ``include_initial`` (default false) the case's initial design first. Without ``[starts]``
     every task starts from the case's initial design.
 
@@ -39,13 +40,12 @@ import tomllib
 
 import numpy as np
 
-from ..problem import NUM_CP, experiments_dir
+from ..problem import experiments_dir
 from ..settings import CaseSettings
 
-#: length of the scaled design vector: rpm, chord and twist control points
-NUM_VARIABLES = 1 + 2 * NUM_CP
-#: settings a sweep may not set: the name identifies the case (result.json "case")
-FIXED_FIELDS = ("name",)
+#: settings a sweep may not set: the name identifies the case (result.json "case"); the rotor
+#: is the base config's [rotor] table
+FIXED_FIELDS = ("name", "rotor")
 #: settings whose string values are paths (resolved relative to the sweep file)
 PATH_FIELDS = ("initial_design", "reference_design")
 
@@ -62,9 +62,10 @@ _SECTIONS = {
 
 @dataclasses.dataclass(frozen=True)
 class StartPoints:
-    """Where the optimizer starts: ``random`` seeded uniform points in ``[low, high]^13``,
-    then the listed ``points`` (each 13 scaled values in [0, 1]), after the case's initial
-    design where ``include_initial``."""
+    """Where the optimizer starts: ``random`` seeded uniform points in
+    ``[low, high]^num_variables``, then the listed ``points`` (each ``num_variables`` scaled
+    values in [0, 1]), after the case's initial design where ``include_initial``.
+    ``num_variables`` is the length of the base case's design vector (1 + 2 n_cp)."""
 
     random: int = 0
     seed: int = 0
@@ -72,12 +73,16 @@ class StartPoints:
     high: float = 1.0
     points: tuple = ()
     include_initial: bool = False
+    num_variables: int | None = None
 
     def resolve(self) -> tuple:
-        """The start points in order: None for the case's initial design, else a tuple of 13
-        floats. The random points depend only on (random, seed, low, high)."""
+        """The start points in order: None for the case's initial design, else a tuple of
+        ``num_variables`` floats. The random points depend only on (random, seed, low, high,
+        num_variables). ValueError when random points are asked for without num_variables."""
+        if self.random and self.num_variables is None:
+            raise ValueError("starts: random start points need num_variables (the design vector's length)")
         rng = np.random.default_rng(self.seed)
-        drawn = rng.uniform(self.low, self.high, size=(self.random, NUM_VARIABLES))
+        drawn = rng.uniform(self.low, self.high, size=(self.random, self.num_variables or 0))
         starts = [None] if self.include_initial else []
         starts += [tuple(float(v) for v in row) for row in drawn]
         return tuple(starts) + tuple(self.points)
@@ -154,7 +159,7 @@ class SweepSpec:
         head = data.get("sweep", {})
         if "base" not in head:
             raise ValueError(f"{where}: sweep.base is required (a case config path or case name)")
-        base = _resolve_base(head["base"], path, where)
+        base, base_settings = _resolve_base(head["base"], path, where)
         for key in ("name", "description", "combine"):
             if key in head and not isinstance(head[key], str):
                 raise ValueError(f"{where}: sweep.{key} must be a string, got {head[key]!r}")
@@ -169,7 +174,8 @@ class SweepSpec:
         overlap = sorted({k for k, _ in settings} & {k for k, _ in vary})
         if overlap:
             raise ValueError(f"{where}: {overlap} both fixed in [settings] and varied in [vary]")
-        starts = _read_starts(data["starts"], where) if "starts" in data else None
+        num_variables = 1 + 2 * base_settings.rotor.num_control_points
+        starts = _read_starts(data["starts"], where, num_variables) if "starts" in data else None
         return cls(path=str(path), name=head.get("name", path.stem), base=base,
                    description=head.get("description", ""), settings=settings, vary=tuple(vary),
                    combine=head.get("combine", "grid"), starts=starts)
@@ -225,18 +231,17 @@ def _check_layout(data: dict, where: str) -> None:
                              f"(known: {list(allowed)})")
 
 
-def _resolve_base(base, path: pathlib.Path, where: str) -> str:
-    """The base config's path: a path (with a suffix) relative to the sweep file, or a case
-    name of experiments/; its settings are read once here so that a broken base config fails
-    before any task runs, naming its file."""
+def _resolve_base(base, path: pathlib.Path, where: str) -> tuple:
+    """(the base config's path, its settings): a path (with a suffix) relative to the sweep
+    file, or (in a source checkout) a case name of experiments/; its settings are read once
+    here so that a broken base config fails before any task runs, naming its file."""
     if not isinstance(base, str) or not base:
         raise ValueError(f"{where}: sweep.base must be a config path or case name, got {base!r}")
     p = pathlib.Path(base)
     candidate = (path.parent / p).resolve() if p.suffix else experiments_dir() / f"{base}.toml"
     if not candidate.is_file():
         raise ValueError(f"{where}: sweep.base: no config at {str(candidate)!r}")
-    CaseSettings.from_toml(candidate)
-    return str(candidate)
+    return str(candidate), CaseSettings.from_toml(candidate)
 
 
 def _setting_value(value, key: str, section: str, path: pathlib.Path):
@@ -270,7 +275,7 @@ def _as_tuple(value, where: str):
     return float(value)
 
 
-def _read_starts(table: dict, where: str) -> StartPoints:
+def _read_starts(table: dict, where: str, num_variables: int) -> StartPoints:
     def number(key, default, kind):
         v = table.get(key, default)
         if isinstance(v, bool) or not isinstance(v, kind):
@@ -295,14 +300,14 @@ def _read_starts(table: dict, where: str) -> StartPoints:
                          f"got {raw!r}")
     points = []
     for i, p in enumerate(raw):
-        ok = (isinstance(p, list) and len(p) == NUM_VARIABLES and all(
+        ok = (isinstance(p, list) and len(p) == num_variables and all(
             isinstance(v, (int, float)) and not isinstance(v, bool) and 0.0 <= v <= 1.0 for v in p))
         if not ok:
-            raise ValueError(f"{where}: starts.points[{i}] must be {NUM_VARIABLES} numbers in "
+            raise ValueError(f"{where}: starts.points[{i}] must be {num_variables} numbers in "
                              f"[0, 1] (the scaled design vector), got {p!r}")
         points.append(tuple(float(v) for v in p))
     return StartPoints(random=random, seed=seed, low=low, high=high, points=tuple(points),
-                       include_initial=include)
+                       include_initial=include, num_variables=num_variables)
 
 
 def _label(value) -> str:
