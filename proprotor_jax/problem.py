@@ -292,9 +292,9 @@ def _case_wing(settings: CaseSettings):  # pragma: no cover - needs the vortex-l
         return None
     from . import uvlm
 
-    tip = settings.rotor.tip_radius
-    return uvlm.Wing.rectangle(span=2 * tip, chord=0.919 * tip, incidence=np.deg2rad(5.0),
-                               tip_leading_edge=(tip / 4, 0.0, 0.0), side=settings.wing_side)
+    w = settings.wing_geometry
+    return uvlm.Wing.rectangle(span=w.span, chord=w.chord, incidence=np.deg2rad(w.incidence_deg),
+                               tip_leading_edge=w.tip_leading_edge, side=settings.wing_side)
 
 
 # ---------------------------------------------------------------------------------------

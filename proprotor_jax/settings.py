@@ -242,6 +242,64 @@ class RotorConfig:
             raise ValueError(f"rotor.{exc}") from exc
 
 
+@dataclasses.dataclass(frozen=True)
+class WingConfig:
+    """The wing of a lattice case with ``wing = true``: what a config's ``[wing]`` table
+    describes. A flat rectangular wing (``uvlm.Wing.rectangle``), rotor frame (x downstream
+    along the axis, the rotor disk at x = 0):
+
+    Fields:
+        span, chord: [m] > 0.
+        incidence_deg: [deg], finite, |incidence| < 90.
+        tip_leading_edge: (x, y, z) [m] of one tip's leading edge; the span runs from there
+            along y on the case's ``wing_side`` (-1: -y, +1: +y).
+
+    The default is the study's case-6 wing (docs/studies.md) behind the study's propeller:
+    span 2 R_tip, chord 0.919 R_tip, 5 deg, tip leading edge (R_tip / 4, 0, 0).
+    """
+
+    span: float = 2 * TIP_RADIUS
+    chord: float = 0.919 * TIP_RADIUS
+    incidence_deg: float = 5.0
+    tip_leading_edge: tuple = (TIP_RADIUS / 4, 0.0, 0.0)
+
+    KEYS = ("span", "chord", "incidence_deg", "tip_leading_edge")
+
+    def __post_init__(self):
+        for name in ("span", "chord"):
+            v = getattr(self, name)
+            if not (_is_number(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number [m], got {v!r}")
+        if not (_is_number(self.incidence_deg) and abs(self.incidence_deg) < 90):
+            raise ValueError(f"incidence_deg must be a finite number in (-90, 90) [deg], "
+                             f"got {self.incidence_deg!r}")
+        edge = _number_tuple(self.tip_leading_edge, "tip_leading_edge")
+        if len(edge) != 3:
+            raise ValueError(f"tip_leading_edge must be [x, y, z] in metres, got {edge}")
+
+    @classmethod
+    def from_mapping(cls, table) -> "WingConfig":
+        """The wing of a config's ``[wing]`` table (every key required); ValueError naming
+        ``wing.<key>``."""
+        if not isinstance(table, dict):
+            raise ValueError("wing must be a [wing] table")  # noqa: TRY004
+        unknown = sorted(set(table) - set(cls.KEYS))
+        if unknown:
+            raise ValueError(f"unknown keys in [wing]: {unknown} (known: {list(cls.KEYS)})")
+        missing = [k for k in cls.KEYS if k not in table]
+        if missing:
+            raise ValueError(f"wing: missing keys {missing}")
+        try:
+            edge = _number_tuple(table["tip_leading_edge"], "tip_leading_edge")
+            for key in ("span", "chord", "incidence_deg"):
+                if not _is_number(table[key]):
+                    raise ValueError(f"{key} must be a finite number, got {table[key]!r}")
+            return cls(span=float(table["span"]), chord=float(table["chord"]),
+                       incidence_deg=float(table["incidence_deg"]), tip_leading_edge=edge)
+        except ValueError as exc:
+            raise ValueError(f"wing.{exc}") from exc
+
+
 def json_compatible(value):
     """Tuples as lists, recursively (what json.dumps of the value reads back as)."""
     if isinstance(value, dict):
@@ -336,6 +394,8 @@ class CaseSettings:
     span_spacing: str = "stations"
     wing: bool = False
     wing_side: int = -1
+    # the wing's geometry where wing = true ([wing] of a config; default: the study's)
+    wing_geometry: WingConfig = dataclasses.field(default_factory=WingConfig)
     # wake convection: "full" induced velocity, or "axial" (its x component only, VSPAERO's
     # robust rotor-wake option; see uvlm.simulate)
     wake_velocity: str = "full"
@@ -387,6 +447,9 @@ class CaseSettings:
             raise ValueError(f"span_spacing must be 'stations' or 'tip_cosine', got {self.span_spacing!r}")
         if self.wake_velocity not in ("full", "axial"):
             raise ValueError(f"wake_velocity must be 'full' or 'axial', got {self.wake_velocity!r}")
+        if not isinstance(self.wing_geometry, WingConfig):
+            raise ValueError(f"wing_geometry must be a WingConfig (a [wing] table), "  # noqa: TRY004
+                             f"got {type(self.wing_geometry)}")
         if self.wing_side not in (-1, 1):
             raise ValueError(f"wing_side must be -1 or +1, got {self.wing_side}")
         self._check_noise_settings()
@@ -457,6 +520,11 @@ class CaseSettings:
         if "rotor" in data:  # a table of its own (RotorConfig), not flattened
             try:
                 flat["rotor"] = RotorConfig.from_mapping(data.pop("rotor"), path.parent)
+            except ValueError as exc:
+                raise ValueError(f"config {str(path)!r}: {exc}") from exc
+        if "wing" in data:  # the wing's geometry, a table of its own (WingConfig)
+            try:
+                flat["wing_geometry"] = WingConfig.from_mapping(data.pop("wing"))
             except ValueError as exc:
                 raise ValueError(f"config {str(path)!r}: {exc}") from exc
         for section, values in data.items():

@@ -140,3 +140,23 @@ def test_edits_that_do_not_change_the_model_share_the_compilation(case1_problem)
     assert s.compile_key() != s.replace(rotor=RotorConfig(num_blades=4)).compile_key()
     assert problem._compiled_values(s, False, False) is not problem._compiled_values(  # noqa: SLF001
         s.replace(v_inf=30.0), False, False)
+
+
+def test_case6_wing_from_its_config(tmp_path):
+    """case6.toml describes the study's wing in [wing] (equal to WingConfig(), so the committed
+    result's settings compare equal); a bad [wing] names the file and the key."""
+    from proprotor_jax.settings import WingConfig
+
+    s = CaseSettings.from_toml(EXPERIMENTS / "case6.toml")
+    assert s.wing and s.wing_geometry == WingConfig()
+    text = (EXPERIMENTS / "case6.toml").read_text()
+    shutil.copytree(EXPERIMENTS / "data", tmp_path / "data")
+    for old, new, key in (("chord = 0.2801112", "chord = -0.1", "chord"),
+                          ("incidence_deg = 5.0 ", "incidence_deg = 5.0\nsweep_deg = 1.0 ", "sweep_deg"),
+                          ("tip_leading_edge = [0.0762, 0.0, 0.0]", "tip_leading_edge = [0.0762, 0.0]",
+                           "tip_leading_edge")):
+        assert old in text
+        path = tmp_path / "wing.toml"
+        path.write_text(text.replace(old, new))
+        with pytest.raises(ValueError, match=rf"{re.escape(str(path))}.*wing.*{key}"):
+            CaseSettings.from_toml(path)
