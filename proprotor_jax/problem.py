@@ -2,14 +2,18 @@
 
 Data flow (one jit-compiled function, exact reverse-mode derivatives):
 
-    x (13,) --unscale--> Design(omega, chord_cp, twist_cp) --PCHIP--> Rotor at 20 stations
+    x (1 + 2 n_cp,) --unscale--> Design(omega, chord_cp, twist_cp) --PCHIP--> Rotor at n stations
       --BEMT or UVLM--> thrust, torque, loads --compact F1A--> OASPL at the microphone
       --curvature + KS--> concavity measures
 
-Design vector and scaling. x = (rpm, chord_cp[0..5], twist_cp[0..5]) mapped affinely onto
-[0, 1] by the bounds of the study (docs/theory.md §6): x_i = (p_i - lower_i) / (upper_i - lower_i), with rpm
-in 3000..9000, chord in 1..5 in and twist in 5..85 deg. Every variable is then O(1) and the box
-is [0, 1]^13, so optimizer tolerances mean the same thing for every variable.
+The rotor (blades, radii, polar, the n_cp control-point radii, the baseline) is the case's
+``settings.rotor`` (a config's ``[rotor]``; :class:`~proprotor_jax.settings.RotorConfig`).
+
+Design vector and scaling. x = (rpm, chord_cp[0..n_cp-1], twist_cp[0..n_cp-1]) mapped affinely
+onto [0, 1] by the case's bounds (docs/theory.md §6): x_i = (p_i - lower_i) / (upper_i - lower_i);
+the study has n_cp = 6, rpm in 3000..9000, chord in 1..5 in and twist in 5..85 deg. Every
+variable is then O(1) and the box is [0, 1]^(1 + 2 n_cp), so optimizer tolerances mean the same
+thing for every variable.
 
 Objective and constraints (scipy's "ineq" is c >= 0; here, as in api.md, feasible means g == 0
 for "eq" and g <= 0 for "ineq"):
@@ -19,7 +23,7 @@ for "eq" and g <= 0 for "ineq"):
   same model predicts it, unless the case sets ``thrust_target``. The reference design is the
   initial design unless the case sets ``reference_design`` (a warm start from elsewhere).
 * chord_concavity (ineq, cases 4-6): KS_max over stations of c''(r) R_tip^2 / c_ref (c_ref =
-  1.5 in) <= 0.
+  ``settings.rotor.reference_chord``, 1.5 in for the study) <= 0.
 * twist_concavity (ineq, cases 4-6): -KS_min over stations of theta''(r) R_tip^2 <= 0.
 * oaspl (ineq, cases 5-6): (OASPL - (OASPL_reference - 4 dB)) / 1 dB <= 0. With
   ``noise_metric`` "total_oaspl" / "total_dba" or ``noise_observers`` the "oaspl" output is

@@ -509,6 +509,16 @@ class CaseSettings:
 
     @classmethod
     def from_toml(cls, path) -> "CaseSettings":
+        """The settings of the TOML config at ``path``. Sections are flattened into the
+        fields (``[rotor]`` and ``[wing]`` are tables of their own: :class:`RotorConfig`,
+        :class:`WingConfig`); relative paths (the polar, ``initial_design``,
+        ``reference_design``) are relative to the config file. Fields a config does not give
+        keep their defaults.
+
+        Raises:
+            ValueError: naming the file and the key: no file, invalid TOML, an unknown key,
+                a wrong type or a value its check rejects, a missing polar file.
+        """
         path = pathlib.Path(path)
         if not path.is_file():
             raise ValueError(f"config: no file at {str(path)!r}")
