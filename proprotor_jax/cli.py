@@ -85,6 +85,8 @@ def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
     """Record the case settings beside the history; refuse to resume a history written under
     different settings (a changed config would otherwise mix two problems in one history)."""
     current = _portable(settings.to_json(), path.parent)  # tuples -> lists
+    # the polar's content beside its path: a resume after an edit of the file is refused
+    current["rotor"]["polar_sha256"] = _polar_digest(current["rotor"], path.parent)
     if resume and path.is_file():
         stored = _portable(json.loads(path.read_text()), path.parent)
         # a setting added after the history was written counts as its default there (a
@@ -115,20 +117,29 @@ def _portable(settings: dict, folder: pathlib.Path) -> dict:
     return settings
 
 
-def _comparable(settings: dict, folder: pathlib.Path) -> dict:
-    """Portable settings with the rotor's polar file stood for by its content (SHA-256), so
-    that the same polar at another path (the package's copy, a config's data folder) compares
-    equal and an edited polar file does not."""
+def _polar_digest(rotor: dict, folder: pathlib.Path) -> str | None:
+    """SHA-256 of the polar file of a settings.json rotor table (its path relative to
+    ``folder`` or absolute), None where the file is missing."""
     import hashlib
 
+    polar = pathlib.Path(rotor["polar"])
+    polar = polar if polar.is_absolute() else folder.resolve() / polar
+    return hashlib.sha256(polar.read_bytes()).hexdigest() if polar.is_file() else None
+
+
+def _comparable(settings: dict, folder: pathlib.Path) -> dict:
+    """Portable settings with the rotor's polar file stood for by its content (SHA-256: the
+    one recorded in settings.json when it was written, else the file's now), so that the same
+    polar at another path (the package's copy, a config's data folder) compares equal and an
+    edited polar file does not."""
     rotor = settings.get("rotor")
     if not (isinstance(rotor, dict) and isinstance(rotor.get("polar"), str)):
         return settings
-    polar = pathlib.Path(rotor["polar"])
-    polar = polar if polar.is_absolute() else folder.resolve() / polar
-    if not polar.is_file():
-        return settings
-    return {**settings, "rotor": {**rotor, "polar": "sha256:" + hashlib.sha256(polar.read_bytes()).hexdigest()}}
+    rotor = dict(rotor)
+    digest = rotor.pop("polar_sha256", None) or _polar_digest(rotor, folder)
+    if digest is not None:
+        rotor["polar"] = "sha256:" + digest
+    return {**settings, "rotor": rotor}
 
 
 def _write_figures(prob, x, history, record, method, out: pathlib.Path):

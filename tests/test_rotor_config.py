@@ -4,6 +4,7 @@ traced function keys the compiled functions."""
 
 from __future__ import annotations
 
+import json
 import pathlib
 import re
 import shutil
@@ -160,3 +161,37 @@ def test_case6_wing_from_its_config(tmp_path):
         path.write_text(text.replace(old, new))
         with pytest.raises(ValueError, match=rf"{re.escape(str(path))}.*wing.*{key}"):
             CaseSettings.from_toml(path)
+
+
+def test_committed_settings_stay_resumable(tmp_path):
+    """Every committed results folder's settings.json (written before [rotor] and [wing]
+    existed) compares equal with its config today: a resume is not refused. Checked on a
+    mirror of experiments/ (the check rewrites settings.json)."""
+    from proprotor_jax.cli import _check_resumed_settings
+
+    mirror = tmp_path / "experiments"
+    shutil.copytree(EXPERIMENTS / "data", mirror / "data")
+    for config in EXPERIMENTS.glob("case*.toml"):
+        shutil.copy(config, mirror / config.name)
+    checked = []
+    for stored in sorted(EXPERIMENTS.glob("results/*/settings.json")):
+        folder = mirror / "results" / stored.parent.name
+        folder.mkdir(parents=True)
+        shutil.copy(stored, folder / "settings.json")
+        name = json.loads(stored.read_text())["name"]
+        settings = CaseSettings.from_toml(mirror / f"{name}.toml")
+        _check_resumed_settings(settings, folder / "settings.json", resume=True)
+        checked.append(name)
+    assert {"case1", "case2", "case3", "case6"} <= set(checked)
+    # another rotor is another problem; so is another polar file's content at the same path
+    case1 = CaseSettings.from_toml(mirror / "case1.toml")
+    folder = mirror / "results" / "case1"
+    shutil.copy(EXPERIMENTS / "results" / "case1" / "settings.json", folder / "settings.json")
+    with pytest.raises(ValueError, match="rotor"):
+        _check_resumed_settings(case1.replace(rotor=RotorConfig(num_blades=4)), folder / "settings.json",
+                                resume=True)
+    _check_resumed_settings(case1, folder / "settings.json", resume=False)  # records today's rotor
+    polar = mirror / "data" / "naca0012_neuralfoil_360.csv"
+    polar.write_text(polar.read_text() + "\n# edited\n")
+    with pytest.raises(ValueError, match="rotor"):
+        _check_resumed_settings(case1, folder / "settings.json", resume=True)
