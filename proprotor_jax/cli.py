@@ -170,7 +170,7 @@ def _figures(args) -> int:
     if not path.is_file():
         raise ValueError(f"folder: no result.json in {str(out)!r}")
     record = json.loads(path.read_text())
-    prob = DesignProblem.from_case(record["case"])
+    prob = DesignProblem.from_config(args.config) if args.config else DesignProblem.from_case(record["case"])
     history = read_history(out / "history.jsonl") if (out / "history.jsonl").is_file() else []
     _write_figures(prob, record["x"], history, record, record["method"], out)
     print(json.dumps({"figures": [str(out / "design.png"), str(out / "convergence.png")]}))
@@ -246,6 +246,9 @@ def main(argv=None) -> int:
     e.set_defaults(func=_evaluate)
     f = sub.add_parser("figures", help="redraw the figures of a finished run (result.json + history.jsonl)")
     f.add_argument("folder", help="a results folder such as experiments/results/case1")
+    f.add_argument("--config", default=None,
+                   help="the run's TOML config (default: the case name of its result.json, looked "
+                        "up in a source checkout's experiments/)")
     f.set_defaults(func=_figures)
     w = sub.add_parser("sweep", help="run a sweep of optimizations (Dask distributed; "
                                      "pip install -e '.[distributed]')")

@@ -35,17 +35,16 @@ same case and outputs shares one compilation (:func:`compiled_analysis`).
 from __future__ import annotations
 
 import functools
-import pathlib
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import openmdao.api as om
 
+from . import problem
 from .geometry import Design, rpm_to_omega
 from .optimizers.ties import separate_ties  # noqa: F401  (public here for OpenMDAO users)
 from .problem import analyze, load_initial_design
-from .problem import case_settings as _problem_case_settings
 from .settings import CaseSettings, CompileKey
 
 #: Every output the component can provide, in this order.
@@ -61,7 +60,7 @@ def case_settings(case, **overrides) -> CaseSettings:
     (as ``DesignProblem.from_case``)."""
     if isinstance(case, CaseSettings):
         return case.replace(**overrides) if overrides else case
-    return _problem_case_settings(str(pathlib.Path(case)), **overrides)
+    return problem.case_settings(case, **overrides)
 
 
 def physical_bounds(settings: CaseSettings) -> dict:

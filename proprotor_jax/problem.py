@@ -138,6 +138,8 @@ def _rotor_from_station_inputs(z, settings: CaseSettings):
     """(rotor, omega) of a :func:`station_inputs` vector z: the rotor :func:`case_rotor`
     builds (stations, hub, tip, blades, polar), with z's chord and twist."""
     n = settings.num_stations
+    # stations, radii, blades and polar of the case's rotor (the baseline's chord, twist and
+    # rpm are replaced or unused)
     template = case_rotor(settings.rotor.baseline_design(settings.initial_rpm), settings)
     rotor = eqx.tree_at(lambda r: (r.chord, r.twist), template, (z[1:1 + n], z[1 + n:]))
     return rotor, z[0]

@@ -80,3 +80,7 @@ def test_non_editable_install_runs_a_copied_config(tmp_path):
     assert record["initial"]["efficiency"] == pytest.approx(0.796009, abs=1e-5)
     settings = json.loads((study / "out" / "settings.json").read_text())
     assert settings["rotor"]["polar"] == "../data/naca0012_neuralfoil_360.csv"
+    # the figures of the run, redrawn from its files and its config
+    (study / "out" / "design.png").unlink()
+    _run([str(cli), "figures", "out", "--config", "case1.toml"], study, env)
+    assert (study / "out" / "design.png").stat().st_size > 10_000
