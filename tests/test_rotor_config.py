@@ -195,3 +195,24 @@ def test_committed_settings_stay_resumable(tmp_path):
     polar.write_text(polar.read_text() + "\n# edited\n")
     with pytest.raises(ValueError, match="rotor"):
         _check_resumed_settings(case1, folder / "settings.json", resume=True)
+
+
+def test_sweep_start_points_follow_the_base_rotor(tmp_path):
+    """A sweep's start points have the base config's design-vector length (1 + 2 n_cp); the
+    rotor is not a sweep setting."""
+    from proprotor_jax.sweeps import SweepSpec
+
+    rotor = (ROTOR.replace("num_control_points = 6", "num_control_points = 4")
+             .replace("[0.2, 0.36, 0.52, 0.68, 0.84, 1.0]", "[0.2, 0.5, 0.75, 1.0]")
+             .replace("chord_cp = [0.0381, 0.0381, 0.0381, 0.0381, 0.0381, 0.0381]", "chord_cp = [0.04, 0.04, 0.035, 0.03]"))
+    base = _config(tmp_path, rotor, "four.toml")
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'[sweep]\nbase = "{base.name}"\n[starts]\nrandom = 2\npoints = [[0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]]\n')
+    tasks = SweepSpec.from_toml(sweep).tasks()
+    assert [len(t.x0) for t in tasks] == [9, 9, 9]
+    sweep.write_text(f'[sweep]\nbase = "{base.name}"\n[starts]\npoints = [[0.5, 0.5, 0.5]]\n')
+    with pytest.raises(ValueError, match=r"sweep\.toml.*starts\.points\[0\].*9"):
+        SweepSpec.from_toml(sweep)
+    sweep.write_text(f'[sweep]\nbase = "{base.name}"\n[settings]\nrotor = 1\n[starts]\nrandom = 1\n')
+    with pytest.raises(ValueError, match=r"sweep\.toml.*rotor"):
+        SweepSpec.from_toml(sweep)
