@@ -84,15 +84,17 @@ def _optimize(args) -> int:
 def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
     """Record the case settings beside the history; refuse to resume a history written under
     different settings (a changed config would otherwise mix two problems in one history)."""
-    import dataclasses
-
-    current = _portable(json.loads(json.dumps(dataclasses.asdict(settings))), path.parent)  # tuples -> lists
+    current = _portable(settings.to_json(), path.parent)  # tuples -> lists
+    # the polar's content beside its path: a resume after an edit of the file is refused
+    current["rotor"]["polar_sha256"] = _polar_digest(current["rotor"], path.parent)
     if resume and path.is_file():
         stored = _portable(json.loads(path.read_text()), path.parent)
-        # a setting added after the history was written counts as its default there
-        defaults = json.loads(json.dumps(dataclasses.asdict(type(settings)())))
+        # a setting added after the history was written counts as its default there (a
+        # history from before [rotor] existed was written for the default, the study's rotor)
+        defaults = type(settings)().to_json()
         stored = {**{k: v for k, v in defaults.items() if k not in stored}, **stored}
-        changed = sorted(k for k in set(stored) | set(current) if stored.get(k) != current.get(k))
+        a, b = _comparable(stored, path.parent), _comparable(current, path.parent)
+        changed = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
         # the iteration limit and method may change between passes; the problem may not
         changed = [k for k in changed if k not in ("maxiter", "method")]
         if changed:
@@ -109,7 +111,35 @@ def _portable(settings: dict, folder: pathlib.Path) -> dict:
         value = settings.get(key)
         if isinstance(value, str) and pathlib.Path(value).is_absolute():
             settings[key] = os.path.relpath(value, folder.resolve())
+    rotor = settings.get("rotor")
+    if isinstance(rotor, dict) and isinstance(rotor.get("polar"), str) and pathlib.Path(rotor["polar"]).is_absolute():
+        settings["rotor"] = {**rotor, "polar": os.path.relpath(rotor["polar"], folder.resolve())}
     return settings
+
+
+def _polar_digest(rotor: dict, folder: pathlib.Path) -> str | None:
+    """SHA-256 of the polar file of a settings.json rotor table (its path relative to
+    ``folder`` or absolute), None where the file is missing."""
+    import hashlib
+
+    polar = pathlib.Path(rotor["polar"])
+    polar = polar if polar.is_absolute() else folder.resolve() / polar
+    return hashlib.sha256(polar.read_bytes()).hexdigest() if polar.is_file() else None
+
+
+def _comparable(settings: dict, folder: pathlib.Path) -> dict:
+    """Portable settings with the rotor's polar file stood for by its content (SHA-256: the
+    one recorded in settings.json when it was written, else the file's now), so that the same
+    polar at another path (the package's copy, a config's data folder) compares equal and an
+    edited polar file does not."""
+    rotor = settings.get("rotor")
+    if not (isinstance(rotor, dict) and isinstance(rotor.get("polar"), str)):
+        return settings
+    rotor = dict(rotor)
+    digest = rotor.pop("polar_sha256", None) or _polar_digest(rotor, folder)
+    if digest is not None:
+        rotor["polar"] = "sha256:" + digest
+    return {**settings, "rotor": rotor}
 
 
 def _write_figures(prob, x, history, record, method, out: pathlib.Path):
@@ -140,7 +170,7 @@ def _figures(args) -> int:
     if not path.is_file():
         raise ValueError(f"folder: no result.json in {str(out)!r}")
     record = json.loads(path.read_text())
-    prob = DesignProblem.from_case(record["case"])
+    prob = DesignProblem.from_config(args.config) if args.config else DesignProblem.from_case(record["case"])
     history = read_history(out / "history.jsonl") if (out / "history.jsonl").is_file() else []
     _write_figures(prob, record["x"], history, record, record["method"], out)
     print(json.dumps({"figures": [str(out / "design.png"), str(out / "convergence.png")]}))
@@ -151,13 +181,13 @@ def _spectrum_figure(prob, x, path) -> str:
     """Pressure spectrum at the case's microphone (steady loads of the case's model)."""
     from . import acoustics
     from .atmosphere import Atmosphere
-    from .geometry import rotor_from_design
     from .plotting.acoustics import plot_spectrum
+    from .problem import case_rotor
 
     s = prob.settings
     d = prob.details(x)
     design = prob.design_from_x(x)
-    rotor = rotor_from_design(design, num_stations=s.num_stations)
+    rotor = case_rotor(design, s)
     air = Atmosphere(s.density, s.speed_of_sound, s.viscosity)
     hist = acoustics.steady_rotor_noise(rotor, Np=d["Np"], Tp=d["Tp"], omega=float(design.omega), v_inf=s.v_inf,
                                         observer=s.observer, observer_moves_with_rotor=s.observer_moves_with_rotor,
@@ -199,7 +229,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="proprotor-jax", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("optimize", help="run a design optimization from a TOML config")
-    p.add_argument("config", help="experiments/caseN.toml or a case name such as case1")
+    p.add_argument("config", help="path of a TOML config (e.g. experiments/case1.toml), or in a "
+                                  "source checkout a case name of experiments/ such as case1")
     p.add_argument("--out", required=True, help="output folder: history.jsonl, result.json, figures")
     p.add_argument("--method", choices=("slsqp", "auglag"), default=None, help="override the config's method")
     p.add_argument("--resume", action="store_true", help="continue from the last record of history.jsonl")
@@ -215,6 +246,9 @@ def main(argv=None) -> int:
     e.set_defaults(func=_evaluate)
     f = sub.add_parser("figures", help="redraw the figures of a finished run (result.json + history.jsonl)")
     f.add_argument("folder", help="a results folder such as experiments/results/case1")
+    f.add_argument("--config", default=None,
+                   help="the run's TOML config (default: the case name of its result.json, looked "
+                        "up in a source checkout's experiments/)")
     f.set_defaults(func=_figures)
     w = sub.add_parser("sweep", help="run a sweep of optimizations (Dask distributed; "
                                      "pip install -e '.[distributed]')")
