@@ -10,6 +10,11 @@ operating point (case 6's blade without its wing). Prints and writes the thrust 
 changes against the settings' values.
 
     python experiments/lattice_convergence.py [--designs baseline case2 ...] [--out DIR] [--merge]
+        [--spacing stations|tip_cosine] [--refinements "2 x stations" ...]
+
+``--spacing tip_cosine`` starts from tip-clustered strips (one per station) instead of one
+strip at each uniformly spaced station; ``--refinements`` runs a subset (names as in the table;
+"4 x stations" only on request).
 
 Writes DIR/results.json and DIR/table.md (default experiments/results/lattice_convergence).
 """
@@ -34,7 +39,9 @@ REFINEMENTS = {
     "2 x stations": dict(num_stations=40),
     "2 x steps per revolution": dict(steps_per_revolution=40),
     "2 x revolutions": dict(num_revolutions=6),
+    "4 x stations": dict(num_stations=80),
 }
+DEFAULT_REFINEMENTS = [name for name in REFINEMENTS if name != "4 x stations"]
 
 
 def design_of(label: str, case) -> pj.Design:
@@ -45,18 +52,21 @@ def design_of(label: str, case) -> pj.Design:
 
 
 @eqx.filter_jit
-def loads(rotor, omega, v_inf, air, num_chord, num_revolutions, steps_per_revolution, core_scale):
+def loads(rotor, omega, v_inf, air, num_chord, num_revolutions, steps_per_revolution, core_scale, spacing):
+    strips = None if spacing == "stations" else rotor.num_stations
     numerics = pj.uvlm.LatticeNumerics(num_chord=num_chord, num_revolutions=num_revolutions,
-                                       steps_per_revolution=steps_per_revolution, core_scale=core_scale)
+                                       steps_per_revolution=steps_per_revolution, core_scale=core_scale,
+                                       span_spacing=spacing, span_strips=strips)
     sim = pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=omega, air=air, numerics=numerics,
                            corrections=pj.uvlm.Corrections(prandtl_glauert=False))
     return sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution
 
 
-def evaluate(design, air, v_inf, num_stations, num_chord, num_revolutions, steps_per_revolution, core_scale=1.0):
+def evaluate(design, air, v_inf, num_stations, num_chord, num_revolutions, steps_per_revolution, core_scale=1.0,
+             spacing="stations"):
     rotor = pj.rotor_from_design(design, num_stations=num_stations)
     thrust, torque = loads(rotor, design.omega, v_inf, air, num_chord, num_revolutions, steps_per_revolution,
-                           core_scale)
+                           core_scale, spacing)
     return float(thrust), float(torque)
 
 
@@ -65,7 +75,11 @@ def main():
     ap.add_argument("--designs", nargs="+", default=["baseline", "case2", "case3", "case4", "case5", "case6"])
     ap.add_argument("--out", default=str(ROOT / "results" / "lattice_convergence"))
     ap.add_argument("--merge", action="store_true", help="keep the other designs of an existing results.json")
+    ap.add_argument("--spacing", choices=["stations", "tip_cosine"], default="stations")
+    ap.add_argument("--refinements", nargs="+", choices=list(REFINEMENTS), default=DEFAULT_REFINEMENTS)
     args = ap.parse_args()
+    refinements = {name: REFINEMENTS[name] for name in args.refinements}
+    settings = {**SETTINGS, "spacing": args.spacing}
     case = case_settings("case2")
     air = pj.Atmosphere(case.density, case.speed_of_sound, case.viscosity)
     out = pathlib.Path(args.out)
@@ -78,24 +92,27 @@ def main():
             continue
         design = design_of(label, case)
         t0 = time.time()
-        base = evaluate(design, air, case.v_inf, **SETTINGS)
+        base = evaluate(design, air, case.v_inf, **settings)
         rows[label] = {"settings": dict(thrust=base[0], torque=base[1])}
         print(f"{label}: thrust {base[0]:.3f} N, torque {base[1]:.5f} N m", flush=True)
-        for name, change in REFINEMENTS.items():
-            t, q = evaluate(design, air, case.v_inf, **{**SETTINGS, **change})
+        for name, change in refinements.items():
+            t, q = evaluate(design, air, case.v_inf, **{**settings, **change})
             rows[label][name] = dict(thrust=t, torque=q, thrust_change=t / base[0] - 1, torque_change=q / base[1] - 1)
             print(f"  {name:26} thrust {t / base[0] - 1:+.2%}  torque {q / base[1] - 1:+.2%}", flush=True)
         print(f"  ({time.time() - t0:.0f} s)", flush=True)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(dict(settings=SETTINGS, designs=rows), indent=1))
+    (out / "results.json").write_text(json.dumps(dict(settings=settings, designs=rows), indent=1))
+    strips = "one strip per station" if args.spacing == "stations" else "tip-clustered strips, one per station"
     lines = ["# Vortex-lattice convergence (thrust / torque change against the cases' settings)", "",
-             "Settings: 20 stations, 8 chordwise panels, 3 revolutions x 20 steps; isolated rotor at the cases' "
-             "operating point, Prandtl-Glauert off, section drag and stall limit on. Written by "
-             "experiments/lattice_convergence.py.", "",
-             "| design | T [N] | Q [N m] | " + " | ".join(REFINEMENTS) + " |",
-             "|---|---|---|" + "---|" * len(REFINEMENTS)]
+             f"Settings: 20 stations ({strips}), 8 chordwise panels, 3 revolutions x 20 steps; isolated rotor at "
+             "the cases' operating point, Prandtl-Glauert off, section drag and stall limit on. Written by "
+             "`python experiments/lattice_convergence.py"
+             + ("" if args.spacing == "stations" else " --spacing tip_cosine") + "`.", "",
+             "| design | T [N] | Q [N m] | " + " | ".join(refinements) + " |",
+             "|---|---|---|" + "---|" * len(refinements)]
     for label, r in rows.items():
-        cells = [f"{r[n]['thrust_change']:+.2%} / {r[n]['torque_change']:+.2%}" for n in REFINEMENTS]
+        cells = [f"{r[n]['thrust_change']:+.2%} / {r[n]['torque_change']:+.2%}" if n in r else "-"
+                 for n in refinements]
         lines.append(f"| {label} | {r['settings']['thrust']:.2f} | {r['settings']['torque']:.4f} | " + " | ".join(cells) + " |")
     (out / "table.md").write_text("\n".join(lines) + "\n")
 
