@@ -113,3 +113,10 @@ def test_oaspl_gradient_coarse_free_wake_with_wing(wake_velocity):
 @pytest.mark.slow
 def test_oaspl_gradient_paper_size():
     _check_oaspl(_make_oaspl(20, 3, 20), 1e-5, (1e-5, 1e-6))
+
+
+def test_gradients_coarse_free_wake_tip_clustered_strips():
+    # strips clustered at the tip, one per station: chord and twist reach the strips by linear
+    # interpolation between stations and the loads return to the stations by overlap
+    _check(_make(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, span_spacing="tip_cosine",
+                 span_strips=6), 1e-5, (1e-4, 1e-5, 1e-6))
