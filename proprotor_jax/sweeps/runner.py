@@ -26,8 +26,9 @@ import os
 import pathlib
 import time
 
+from ..settings import json_compatible
 from .report import write_report
-from .spec import SweepSpec, SweepTask, json_compatible
+from .spec import SweepSpec, SweepTask
 from .tasks import (
     STATUS_FILE,
     TASK_FILE,

@@ -41,7 +41,7 @@ import tomllib
 import numpy as np
 
 from ..problem import experiments_dir
-from ..settings import CaseSettings
+from ..settings import CaseSettings, json_compatible
 
 #: settings a sweep may not set: the name identifies the case (result.json "case"); the rotor
 #: is the base config's [rotor] table
@@ -198,15 +198,6 @@ class SweepSpec:
                                        overrides=self.settings + varied, varied=varied,
                                        start=None if self.starts is None else j, x0=x0))
         return tuple(tasks)
-
-
-def json_compatible(value):
-    """Tuples as lists, recursively (what json round-trips to), for comparisons with files."""
-    if isinstance(value, dict):
-        return {k: json_compatible(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_compatible(v) for v in value]
-    return value
 
 
 def _check_layout(data: dict, where: str) -> None:
