@@ -19,27 +19,11 @@ from __future__ import annotations
 import equinox as eqx
 import numpy as np
 
-from ..validation import as_concrete_array, check_count
+from ..validation import check_count, check_scalar
 
 WAKE_VELOCITIES = ("full", "axial")
 INITIAL_WAKES = ("helix", "none")
 SPAN_SPACINGS = ("stations", "cosine", "tip_cosine")
-
-
-def check_scalar(value, name, lo=None, lo_open=True, hi=None):
-    """ValueError naming ``name`` unless a concrete ``value`` is a finite scalar in the range
-    (``lo``, ``hi``] (``[lo, hi]`` when not ``lo_open``; a bound None is open); a traced
-    ``value`` passes."""
-    arr = as_concrete_array(value, name)
-    if arr is None:
-        return
-    if arr.size != 1 or not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be a finite scalar, got {value!r}")
-    v = float(arr)
-    if lo is not None and (v <= lo if lo_open else v < lo):
-        raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {v}")
-    if hi is not None and v > hi:
-        raise ValueError(f"{name} must be <= {hi}, got {v}")
 
 
 def _check_choice(value, name, choices, allow_none=False):

@@ -36,7 +36,7 @@ from ..airfoil import Polar
 from ..atmosphere import Atmosphere
 from ..geometry import Rotor
 from ..performance import propulsive_efficiency
-from ..validation import as_concrete_array, is_concrete
+from ..validation import as_concrete_array, check_scalar, is_concrete
 from .corrections import Corrections
 from .kernel import induced_velocity, resolve_backend, ring_influence
 from .lattice import (
@@ -53,7 +53,7 @@ from .lattice import (
     surface_from_panel_nodes,
     thin_airfoil_zero_lift_angle,
 )
-from .numerics import LatticeNumerics, check_scalar
+from .numerics import LatticeNumerics
 from .step import RotorGroup, StepContext, WingGroup, influence_matrix, make_step
 from .wake import (
     WakeState,
