@@ -4,17 +4,17 @@ committed optima of cases 2-6.
 From the cases' settings (20 stations, 8 chordwise panels, 3 revolutions of 20 steps, the
 cases' corrections: Prandtl-Glauert off, section drag and stall limit on), each parameter is
 refined alone: the vortex cores divided by 3 (``core_scale``), the chordwise panels doubled,
-the stations doubled (the design's PCHIP sampled at 40 stations, one lattice strip each), the
+the stations doubled (the design's PCHIP sampled at twice as many stations, one lattice strip each), the
 steps per revolution doubled, the revolutions doubled. Isolated rotor in axial flow, the cases'
 operating point (case 6's blade without its wing). Prints and writes the thrust and torque
 changes against the settings' values.
 
     python experiments/lattice_convergence.py [--designs baseline case2 ...] [--out DIR] [--merge]
-        [--spacing stations|tip_cosine] [--refinements "2 x stations" ...]
+        [--spacing stations|tip_cosine] [--stations N] [--refinements "2 x stations" ...]
 
 ``--spacing tip_cosine`` starts from tip-clustered strips (one per station) instead of one
 strip at each uniformly spaced station; ``--refinements`` runs a subset (names as in the table;
-"4 x stations" only on request).
+"4 x stations" only on request); ``--stations N`` refines from N stations instead of 20.
 
 Writes DIR/results.json and DIR/table.md (default experiments/results/lattice_convergence).
 """
@@ -36,12 +36,19 @@ SETTINGS = dict(num_stations=20, num_chord=8, num_revolutions=3, steps_per_revol
 REFINEMENTS = {
     "cores / 3": dict(core_scale=1.0 / 3.0),
     "2 x chordwise panels": dict(num_chord=16),
-    "2 x stations": dict(num_stations=40),
+    "2 x stations": dict(num_stations=2),  # a multiple of --stations
     "2 x steps per revolution": dict(steps_per_revolution=40),
     "2 x revolutions": dict(num_revolutions=6),
-    "4 x stations": dict(num_stations=80),
+    "4 x stations": dict(num_stations=4),  # a multiple of --stations
 }
 DEFAULT_REFINEMENTS = [name for name in REFINEMENTS if name != "4 x stations"]
+
+
+def station_multiple(change: dict, num_stations: int) -> dict:
+    """A refinement with its station multiple turned into a station count."""
+    if "num_stations" not in change:
+        return change
+    return {**change, "num_stations": change["num_stations"] * num_stations}
 
 
 def design_of(label: str, case) -> pj.Design:
@@ -77,9 +84,13 @@ def main():
     ap.add_argument("--merge", action="store_true", help="keep the other designs of an existing results.json")
     ap.add_argument("--spacing", choices=["stations", "tip_cosine"], default="stations")
     ap.add_argument("--refinements", nargs="+", choices=list(REFINEMENTS), default=DEFAULT_REFINEMENTS)
+    ap.add_argument("--stations", type=int, default=SETTINGS["num_stations"],
+                    help="stations (one lattice strip each) of the settings refined from (default 20)")
     args = ap.parse_args()
-    refinements = {name: REFINEMENTS[name] for name in args.refinements}
-    settings = {**SETTINGS, "spacing": args.spacing}
+    if args.stations < 2:
+        ap.error(f"--stations must be >= 2, got {args.stations}")
+    refinements = {name: station_multiple(REFINEMENTS[name], args.stations) for name in args.refinements}
+    settings = {**SETTINGS, "num_stations": args.stations, "spacing": args.spacing}
     case = case_settings("case2")
     air = pj.Atmosphere(case.density, case.speed_of_sound, case.viscosity)
     out = pathlib.Path(args.out)
@@ -104,10 +115,11 @@ def main():
     (out / "results.json").write_text(json.dumps(dict(settings=settings, designs=rows), indent=1))
     strips = "one strip per station" if args.spacing == "stations" else "tip-clustered strips, one per station"
     lines = ["# Vortex-lattice convergence (thrust / torque change against the cases' settings)", "",
-             f"Settings: 20 stations ({strips}), 8 chordwise panels, 3 revolutions x 20 steps; isolated rotor at "
+             f"Settings: {args.stations} stations ({strips}), 8 chordwise panels, 3 revolutions x 20 steps; isolated rotor at "
              "the cases' operating point, Prandtl-Glauert off, section drag and stall limit on. Written by "
              "`python experiments/lattice_convergence.py"
-             + ("" if args.spacing == "stations" else " --spacing tip_cosine") + "`.", "",
+             + ("" if args.spacing == "stations" else " --spacing tip_cosine")
+             + ("" if args.stations == SETTINGS["num_stations"] else f" --stations {args.stations}") + "`.", "",
              "| design | T [N] | Q [N m] | " + " | ".join(refinements) + " |",
              "|---|---|---|" + "---|" * len(refinements)]
     for label, r in rows.items():
