@@ -399,6 +399,11 @@ class CaseSettings:
     # wake convection: "full" induced velocity, or "axial" (its x component only, VSPAERO's
     # robust rotor-wake option; see uvlm.simulate)
     wake_velocity: str = "full"
+    # initial core radius [m] of the lattice's wake segments (uvlm.LatticeNumerics.core_radius);
+    # None: the lattice's default, 0.002 x the tip radius. A larger core keeps the free wake's
+    # response smooth on fine strips (docs/studies.md, the mesh study); cases compare it with
+    # a third of it in experiments/lattice_convergence.py
+    wake_core_radius: float | None = None
     # optimizer
     method: str = "slsqp"
     maxiter: int = 300
@@ -447,6 +452,10 @@ class CaseSettings:
             raise ValueError(f"span_spacing must be 'stations' or 'tip_cosine', got {self.span_spacing!r}")
         if self.wake_velocity not in ("full", "axial"):
             raise ValueError(f"wake_velocity must be 'full' or 'axial', got {self.wake_velocity!r}")
+        if self.wake_core_radius is not None and not (_is_number(self.wake_core_radius)
+                                                      and self.wake_core_radius > 0):
+            raise ValueError(f"wake_core_radius must be None or a positive finite number [m], "
+                             f"got {self.wake_core_radius!r}")
         if not isinstance(self.wing_geometry, WingConfig):
             raise ValueError(f"wing_geometry must be a WingConfig (a [wing] table), "  # noqa: TRY004
                              f"got {type(self.wing_geometry)}")

@@ -194,6 +194,9 @@ def test_bad_input(case1, tmp_path):
         CaseSettings(wake_velocity="radial")
     with pytest.raises(ValueError, match="span_spacing"):
         CaseSettings(span_spacing="cosine")  # hub-clustered strips break the energy balance
+    for bad in (0.0, -1e-3, float("nan"), "3 mm", True):
+        with pytest.raises(ValueError, match="wake_core_radius"):
+            CaseSettings(wake_core_radius=bad)
 
 
 def test_result_file_roundtrip_as_initial_design(case1, tmp_path):

@@ -4,6 +4,8 @@ Coarse configurations (6-8 stations, 1-2 revolutions of 8-12 steps): about 90 s 
 The paper-size baseline run is marked slow.
 """
 
+import dataclasses
+
 import equinox as eqx
 import numpy as np
 import pytest
@@ -189,3 +191,36 @@ def test_paper_size_baseline_vs_bemt_and_periodic():
     print(f"paper size: UVLM T {t:.3f} Q {q:.4f}; BEMT T {float(bemt.thrust):.3f} Q {float(bemt.torque):.4f}; {per}")
     assert per["blade_passage"] < 0.01
     assert 0.85 < t / float(bemt.thrust) < 1.2
+
+
+def test_case_wake_core_radius_reaches_the_lattice():
+    """CaseSettings.wake_core_radius is the lattice's initial wake core: None is the lattice's
+    default (0.002 R_tip), a value is passed as LatticeNumerics.core_radius."""
+    from proprotor_jax.problem import case_rotor, rotor_aerodynamics
+    from proprotor_jax.settings import CaseSettings
+
+    base = CaseSettings(model="uvlm", num_stations=6, num_revolutions=1, steps_per_revolution=8,
+                        num_chordwise_panels=2)
+    rotor = case_rotor(base.rotor.baseline_design(base.initial_rpm), base)
+    omega = pj.rpm_to_omega(base.initial_rpm)
+
+    def thrust(core):
+        s = dataclasses.replace(base, wake_core_radius=core)
+        return float(rotor_aerodynamics(rotor, omega, s)["thrust"])
+
+    direct = _run_at(rotor, omega, base, core_radius=0.01 * base.rotor.tip_radius)
+    assert thrust(0.01 * base.rotor.tip_radius) == pytest.approx(direct, rel=1e-12)
+    assert thrust(None) == pytest.approx(thrust(0.002 * base.rotor.tip_radius), rel=1e-12)
+    assert abs(thrust(0.01 * base.rotor.tip_radius) / thrust(None) - 1) > 1e-6
+
+
+def _run_at(rotor, omega, settings, **numerics):
+    """Mean last-revolution thrust of the case's lattice called directly at omega."""
+    sim = pj.uvlm.simulate(rotor=rotor, v_inf=settings.v_inf, omega=omega,
+                           air=pj.Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity),
+                           corrections=pj.uvlm.Corrections(prandtl_glauert=settings.mach_correction),
+                           numerics=pj.uvlm.LatticeNumerics(
+                               num_revolutions=settings.num_revolutions,
+                               steps_per_revolution=settings.steps_per_revolution,
+                               num_chord=settings.num_chordwise_panels, **numerics))
+    return float(np.mean(np.asarray(sim.thrust)[-settings.steps_per_revolution:]))
