@@ -38,6 +38,28 @@ def test_rotor_tables_read_and_blend():
     assert np.max(camber_line(tab.sections[3][1])) > 0.02
 
 
+def test_rotor_tables_airfoil_positions_are_span_fractions():
+    """The airfoil table's positions are FLOWUnsteady's (r - Rhub)/(Rtip - Rhub), not r/R:
+    the DJI 9443 polars were computed at the chord Reynolds number Omega r c / nu of their
+    section at 5400 rpm (the number in each polar's file name), and that number is reproduced
+    at r/R = Rhub/R + position (1 - Rhub/R), from the chord table and the reference air alone.
+    Read as r/R the inner sections would sit at half (sec2: 6.8e3 against 13131) or less."""
+    import re
+
+    tab = read_rotor_tables(GEOMETRY / "DJI9443.csv")
+    nu = 1.855e-5 / 1.0718  # the reference README's air
+    omega = 5400 * 2 * np.pi / 60
+    hub = 0.00624 / 0.12
+    rows = [ln.split(",") for ln in (GEOMETRY / "DJI9443_airfoils.csv").read_text().splitlines()[1:] if ln.strip()]
+    assert len(rows) == len(tab.sections) == 7
+    for (pos, _, polar_name), (frac, _, polar) in zip(rows, tab.sections):
+        assert polar.name == polar_name.strip()
+        assert frac == pytest.approx(hub + float(pos) * (1 - hub), rel=1e-12)
+        re_name = float(re.search(r"Re(\d+)", polar.name).group(1))
+        chord = np.interp(frac, *tab.chord) * 0.12
+        assert omega * frac * 0.12 * chord / nu == pytest.approx(re_name, rel=0.03), polar.name
+
+
 def test_rotor_tables_bad_input(tmp_path):
     with pytest.raises(ValueError, match="no file"):
         read_rotor_tables(tmp_path / "missing.csv")
@@ -49,7 +71,7 @@ def test_rotor_tables_bad_input(tmp_path):
 
 def test_dji9443_bemt_thrust_coefficient():
     """BEMT, 30 stations, Prandtl tip and hub loss: measured C_T 0.072 +- 0.0018 at 5400 rpm.
-    Today +9 % (0.0787); asserted within 12 %."""
+    Today +9 % (0.0783); asserted within 12 %."""
     rotor, _ = read_rotor_tables(GEOMETRY / "DJI9443.csv").rotor(30)
     sol = pj.bemt.solve(rotor, v_inf=0.0, omega=5400 * 2 * np.pi / 60, air=DJI_AIR)
     ct = float(sol.thrust) / (float(DJI_AIR.density) * 90.0**2 * 0.24**4)

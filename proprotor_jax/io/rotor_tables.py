@@ -2,8 +2,12 @@
 
 A rotor file is a CSV of ``property,file,description`` rows: ``Rtip`` [m], ``Rhub`` [m],
 ``B`` (blade count) and ``blade`` (a blade file in the same folder). The blade file names
-``chorddist`` (r/R, c/R), ``pitchdist`` (r/R, twist [deg]) and ``airfoil_files`` (r/R,
-contour file, polar file; both in an ``airfoils`` folder beside the tables). Contours are
+``chorddist`` (r/R, c/R), ``pitchdist`` (r/R, twist [deg]) and ``airfoil_files`` (position,
+contour file, polar file; both in an ``airfoils`` folder beside the tables). The airfoil
+position is FLOWUnsteady's normalized span position (r - Rhub)/(Rtip - Rhub), root 0 and tip 1
+(``generate_rotor``'s documentation; the files' header says r/R, but the Reynolds numbers in
+the DJI 9443 polar names are the chord Reynolds numbers at 5400 rpm at these span positions, not
+at these r/R): it is converted to r/R = Rhub/Rtip + position (1 - Rhub/Rtip) on reading. Contours are
 x/c, y/c listed from the trailing edge over the upper surface to the leading edge and back
 along the lower surface; polars are CSV with columns Alpha [deg], Cl, Cd (Cm ignored), one
 Reynolds number each. Sweep and height tables are read by nobody here: the lattice puts the
@@ -40,7 +44,7 @@ class TabulatedRotor:
     num_blades: int
     chord: tuple  # (r/R, c/R) arrays
     twist_deg: tuple  # (r/R, deg) arrays
-    sections: tuple  # ((r/R, contour path, polar path), ...)
+    sections: tuple  # ((r/R, contour path, polar path), ...); r/R from the file's span position
 
     def rotor(self, num_stations: int = 30, stations=None) -> tuple[Rotor, np.ndarray]:
         """(Rotor, camber (n, CAMBER_POINTS)) at ``num_stations`` uniform stations between the
@@ -107,9 +111,16 @@ def read_rotor_tables(path) -> TabulatedRotor:
     for key in ("chorddist", "pitchdist", "airfoil_files"):
         if key not in blade:
             raise ValueError(f"rotor tables: {props['blade']!r} has no {key!r} row")
-    sections = tuple((float(r[0]), folder / "airfoils" / r[1].strip(), folder / "airfoils" / r[2].strip())
-                     for r in _read_rows(folder / blade["airfoil_files"])[1:])
-    return TabulatedRotor(path.stem, float(props["Rtip"]), float(props["Rhub"]), int(props["B"]),
+    tip, hub = float(props["Rtip"]), float(props["Rhub"])
+    try:
+        rows = [(float(r[0]), r[1].strip(), r[2].strip()) for r in _read_rows(folder / blade["airfoil_files"])[1:]]
+    except (ValueError, IndexError) as exc:
+        raise ValueError(f"rotor tables: {blade['airfoil_files']!r} needs rows of position, contour file, "
+                         "polar file") from exc
+    # span position (r - Rhub)/(Rtip - Rhub) -> r/R (see the module docstring)
+    sections = tuple((hub / tip + pos * (1.0 - hub / tip), folder / "airfoils" / contour, folder / "airfoils" / polar)
+                     for pos, contour, polar in rows)
+    return TabulatedRotor(path.stem, tip, hub, int(props["B"]),
                           _two_columns(folder / blade["chorddist"]),
                           _two_columns(folder / blade["pitchdist"]), sections)
 
