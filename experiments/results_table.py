@@ -24,7 +24,7 @@ EXPERIMENTS = pathlib.Path(__file__).resolve().parent
 README = EXPERIMENTS.parent / "README.md"
 START, END = "<!-- results-table:start -->", "<!-- results-table:end -->"
 CASES = ("case1", "case1_noise", "case1_total_noise", "case1_total_noise_10db", "case2", "case3", "case4",
-         "case5", "case5_total_noise", "case5_total_noise_10db", "case6")
+         "case5", "case5_total_noise", "case5_total_noise_10db", "case6", "apc10x5", "apc10x5_uvlm")
 # what the study reported (qualitative; docs/theory.md §6 states the problem)
 STUDY = {
     "case1": "rpm lowered, twist up ~uniformly, chord at its lower bound at hub and tip; ~350 SNOPT iterations",
@@ -38,6 +38,8 @@ STUDY = {
     "case5_total_noise": "(not in the study: case 5 with tonal + broadband dBA <= baseline - 4 dB; warm start at case 5)",
     "case5_total_noise_10db": "(not in the study: as case5_total_noise with the limit 10 dB below the baseline)",
     "case6": "like case 4, rpm ~4200, chord up mid-blade",
+    "apc10x5": "(not in the study: the APC 10x5 example rotor at J = 0.4, thrust of the measured blade)",
+    "apc10x5_uvlm": "(not in the study: apc10x5 on the lattice, flat sections)",
 }
 
 
@@ -100,7 +102,8 @@ def table() -> str:
             "|---|---|---|---|---|---|---|---|---|---|---|---|")
     note = ("\nx0 is the rpm, x1-x6 the chord and x7-x12 the twist control points (hub to tip); "
             "stationarity is the KKT measure of the bound-scaled problem (tolerance 1e-6), "
-            "feasibility the largest constraint violation. Noise: the tonal OASPL [dB] at the study microphone, "
+            "feasibility the largest constraint violation. Noise: the tonal OASPL [dB] at the study microphone "
+            "(for apc10x5, its direction at the same distance in tip radii), "
             "for the *_total_noise cases the tonal + broadband A-weighted level [dBA]. Wall time: optimizer time on the 2-core CPU "
             "development machine, which ran other jobs beside the vortex-lattice cases (they took 2-4 "
             "times longer than on a quiet machine).")
