@@ -342,4 +342,47 @@ def _pchip_across_rows(knots, rows, query):
     return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
 
 
-__all__ = ["Polar", "naca0012"]
+#: chord fractions of :func:`naca4_mean_line`'s camber lines: 0, 0.05, ..., 1 (as the contour
+#: camber lines of :mod:`proprotor_jax.io.rotor_tables`). 21 points put the lattice's
+#: thin-airfoil zero-lift angle of a NACA 4412 within 0.02 deg of the exact mean line's
+#: (-4.139 vs -4.154 deg; 41 points: -4.150), far finer than the lattice's chordwise panels
+#: (8 in the configs), which sample the line by linear interpolation.
+CAMBER_POINTS = 21
+
+
+def naca4_camber(designation: str) -> tuple[float, float]:
+    """(m, p) of a NACA 4-digit designation "nacaMPTT" (case-insensitive, e.g. "naca4412"):
+    maximum camber m = M / 100 [chord] at p = P / 10 [chord] (thickness TT is not used).
+    ValueError for anything else, and for a cambered section with p = 0 ("naca4012")."""
+    text = designation.strip().lower() if isinstance(designation, str) else None
+    if text is None or len(text) != 8 or not text.startswith("naca") or not text[4:].isdigit():
+        raise ValueError(f"not a NACA 4-digit designation such as 'naca4412': {designation!r}")
+    m, p = int(text[4]) / 100.0, int(text[5]) / 10.0
+    if m > 0 and p == 0:
+        raise ValueError(f"{designation!r}: a cambered NACA 4-digit section needs its camber position "
+                         f"(second digit) in 1..9")
+    return m, p
+
+
+def naca4_mean_line(designation: str, num_points: int = CAMBER_POINTS) -> np.ndarray:
+    """Mean camber line (num_points,) of a NACA 4-digit section: heights / chord above the
+    chord line at ``num_points`` equally spaced chord fractions x = 0 .. 1 (leading to
+    trailing edge), positive toward the suction side (the convention of
+    ``pj.uvlm.simulate(camber=...)``).
+
+    The analytic mean line (Abbott & von Doenhoff, *Theory of Wing Sections*, 1959, sec. 6.4),
+    with (m, p) from :func:`naca4_camber`:
+    z = m / p^2 (2 p x - x^2) for x < p, z = m / (1 - p)^2 ((1 - 2 p) + 2 p x - x^2) for x >= p;
+    zero at both ends, maximum m at x = p. A symmetric section ("naca0012") gives zeros."""
+    m, p = naca4_camber(designation)
+    if isinstance(num_points, bool) or not isinstance(num_points, int) or num_points < 3:
+        raise ValueError(f"num_points must be an integer >= 3, got {num_points!r}")
+    x = np.linspace(0.0, 1.0, num_points)
+    if m == 0:
+        return np.zeros_like(x)
+    front = m / p**2 * (2.0 * p * x - x * x)
+    back = m / (1.0 - p) ** 2 * ((1.0 - 2.0 * p) + 2.0 * p * x - x * x)
+    return np.where(x < p, front, back)
+
+
+__all__ = ["Polar", "naca0012", "naca4_camber", "naca4_mean_line", "CAMBER_POINTS"]

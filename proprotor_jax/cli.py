@@ -93,6 +93,11 @@ def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
         # history from before [rotor] existed was written for the default, the study's rotor)
         defaults = type(settings)().to_json()
         stored = {**{k: v for k, v in defaults.items() if k not in stored}, **stored}
+        # likewise a rotor key added later (camber: None, flat sections) inside [rotor]
+        if isinstance(stored.get("rotor"), dict):
+            rotor_defaults = defaults["rotor"]
+            stored["rotor"] = {**{k: v for k, v in rotor_defaults.items() if k not in stored["rotor"]},
+                               **stored["rotor"]}
         a, b = _comparable(stored, path.parent), _comparable(current, path.parent)
         changed = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
         # the iteration limit and method may change between passes; the problem may not

@@ -192,8 +192,11 @@ def rotor_aerodynamics(rotor, omega, settings: CaseSettings, details: bool = Fal
                                         span_spacing=settings.span_spacing,
                                         span_strips=(None if settings.span_spacing == "stations"
                                                      else settings.num_stations))
+        # the sections' camber line ([rotor] camber; None: flat, the program of a flat case
+        # unchanged): the lattice's lift comes from it, the polar gives drag and stall only
+        camber = settings.rotor.camber_lines(rotor.num_stations)
         sim = uvlm.simulate(rotor=rotor, wing=_case_wing(settings), v_inf=v_inf, omega=omega, air=air,
-                            corrections=corrections, numerics=numerics)
+                            camber=camber, corrections=corrections, numerics=numerics)
         last = slice(-settings.steps_per_revolution, None)
         aero = sim
         thrust = jnp.mean(sim.thrust[last])

@@ -26,7 +26,7 @@ from importlib import resources
 
 import numpy as np
 
-from .airfoil import Polar
+from .airfoil import CAMBER_POINTS, Polar, naca4_camber, naca4_mean_line
 from .geometry import (
     BASELINE_CHORD,
     BASELINE_RPM,
@@ -94,6 +94,13 @@ class RotorConfig:
             where ``baseline_pitch`` gives them.
         baseline_pitch: geometric pitch P [m] of the baseline: twist_cp = atan(P / (2 pi r_cp))
             [rad]; None where ``baseline_twist_cp_deg`` gives them. Exactly one of the two.
+        camber: the sections' mean camber line for the vortex lattice, a NACA 4-digit
+            designation (``"naca4412"``: :func:`~proprotor_jax.airfoil.naca4_mean_line`, the
+            same line at every station), or None (the default): flat sections. A config's
+            symmetric designation (``"naca0012"``) reads as None. The BEMT does not use it
+            (its polar's lift already has the section's camber); the lattice's lift comes
+            from the camber surface, the polar giving its section drag and stall limit only
+            (:mod:`proprotor_jax.uvlm.corrections`).
 
     The baseline's rpm is the case's ``initial_rpm``. Frozen and hashable (part of the
     compile-cache key of the case). Construction validates (ValueError naming the field);
@@ -114,10 +121,11 @@ class RotorConfig:
     baseline_chord_cp: tuple = (BASELINE_CHORD,) * len(CONTROL_POINT_FRACTIONS)
     baseline_twist_cp_deg: tuple | None = None
     baseline_pitch: float | None = GEOMETRIC_PITCH
+    camber: str | None = None
 
     #: the keys of a config's [rotor] table (and of its [rotor.baseline] sub-table)
     KEYS = ("num_blades", "tip_radius", "hub_radius", "precone_deg", "polar",
-            "control_point_fractions", "num_control_points", "reference_chord", "baseline")
+            "control_point_fractions", "num_control_points", "reference_chord", "camber", "baseline")
     BASELINE_KEYS = ("chord_cp", "twist_cp_deg", "pitch")
 
     def __post_init__(self):
@@ -155,6 +163,14 @@ class RotorConfig:
                                  f"point), got {twist}")
         elif not (_is_number(self.baseline_pitch) and self.baseline_pitch > 0):
             raise ValueError(f"baseline.pitch must be a positive finite number [m], got {self.baseline_pitch!r}")
+        if self.camber is not None:
+            if not isinstance(self.camber, str) or self.camber != self.camber.strip().lower():
+                raise ValueError(f"camber must be None or a lower-case NACA 4-digit designation such as "
+                                 f"'naca4412', got {self.camber!r}")
+            try:
+                naca4_camber(self.camber)
+            except ValueError as exc:
+                raise ValueError(f"camber: {exc}") from exc
 
     @property
     def num_control_points(self) -> int:
@@ -173,6 +189,14 @@ class RotorConfig:
     def polar_table(self) -> Polar:
         """The :class:`~proprotor_jax.Polar` of ``polar`` (read once per path)."""
         return load_polar(self.polar)
+
+    def camber_lines(self, num_stations: int):
+        """(num_stations, CAMBER_POINTS) mean camber lines (heights / chord at equally spaced
+        chord fractions, ``pj.uvlm.simulate(camber=...)``), the same at every station; None
+        for flat sections (``camber`` None)."""
+        if self.camber is None:
+            return None
+        return np.tile(naca4_mean_line(self.camber, CAMBER_POINTS), (num_stations, 1))
 
     def baseline_design(self, rpm: float) -> Design:
         """The baseline design at ``rpm`` [rev/min] on this rotor's control points."""
@@ -213,6 +237,15 @@ class RotorConfig:
         for key in ("tip_radius", "hub_radius", "precone_deg", "reference_chord"):
             if key in table and not _is_number(table[key]):
                 raise ValueError(f"rotor.{key} must be a finite number, got {table[key]!r}")
+        camber = table.get("camber")
+        if camber is not None:
+            try:
+                if not isinstance(camber, str):
+                    raise ValueError(f"must be a NACA 4-digit designation (a string), got {camber!r}")
+                m, _ = naca4_camber(camber)
+            except ValueError as exc:
+                raise ValueError(f"rotor.camber: {exc}") from exc
+            camber = camber.strip().lower() if m > 0 else None  # symmetric: flat, the default
         if not isinstance(table["polar"], str) or not table["polar"]:
             raise ValueError(f"rotor.polar must be a path (a string), got {table['polar']!r}")
         polar = pathlib.Path(table["polar"])
@@ -235,7 +268,7 @@ class RotorConfig:
                       precone_deg=float(table.get("precone_deg", 0.0)), polar=str(polar),
                       control_point_fractions=fractions, reference_chord=float(table["reference_chord"]),
                       baseline_chord_cp=chord, baseline_twist_cp_deg=twist,
-                      baseline_pitch=baseline.get("pitch"))
+                      baseline_pitch=baseline.get("pitch"), camber=camber)
         try:
             return cls(**fields)
         except ValueError as exc:

@@ -171,7 +171,7 @@ def test_committed_settings_stay_resumable(tmp_path):
 
     mirror = tmp_path / "experiments"
     shutil.copytree(EXPERIMENTS / "data", mirror / "data")
-    for config in EXPERIMENTS.glob("case*.toml"):
+    for config in EXPERIMENTS.glob("*.toml"):
         shutil.copy(config, mirror / config.name)
     checked = []
     for stored in sorted(EXPERIMENTS.glob("results/*/settings.json")):
