@@ -15,12 +15,21 @@ import numpy as np  # noqa: E402
 INCH = 0.0254
 
 
+def chord_unit(tip_radius: float) -> tuple[float, str]:
+    """(metres per unit, label) of the chord axis: inches for the reference study's rotor
+    (its tip radius, 12 in; the study's figures are in inches), millimetres for any other."""
+    from ..geometry import TIP_RADIUS
+
+    return (INCH, "in") if abs(tip_radius - TIP_RADIUS) <= 1e-12 * TIP_RADIUS else (1e-3, "mm")
+
+
 def plot_design_comparison(prob, x_initial, x_final, path, title="", labels=("initial", "optimized")):
     """The study's Figs. 3-7 for one case, initial (dashed) against optimized (solid):
 
-    chord [in] and twist [deg] vs r/R_tip (splines and control points); normal and
+    chord [in for the study's rotor, mm for others] and twist [deg] vs r/R_tip (splines and control points); normal and
     circumferential loading per blade [N/m]; local cl and cd; local angle of attack [deg]
-    (BEMT: the converged inflow; UVLM: last-revolution means, alpha = cl_inc / (2 pi)); and a
+    (BEMT: the converged inflow; UVLM: last-revolution means, alpha = cl_inc / (2 pi) plus the
+    camber line's zero-lift angle); and a
     panel with rpm, efficiency, thrust, torque and OASPL of both designs. ``labels`` names the
     two designs in legends and the table (a warm-started run compares its reference design).
     """
@@ -32,11 +41,12 @@ def plot_design_comparison(prob, x_initial, x_final, path, title="", labels=("in
     from ..spline import pchip
 
     tip_radius = prob.settings.rotor.tip_radius
+    unit, unit_name = chord_unit(tip_radius)
     for des, d, style, label in ((des_i, di, "--", labels[0]), (des_f, df, "-", labels[1])):
         cp_r = np.asarray(des.cp_radii) / tip_radius
-        ax[0, 0].plot(r_fine / tip_radius, np.asarray(pchip(des.cp_radii, des.chord_cp, r_fine)) / INCH, style,
+        ax[0, 0].plot(r_fine / tip_radius, np.asarray(pchip(des.cp_radii, des.chord_cp, r_fine)) / unit, style,
                       label=f"{label} ({float(des.rpm):.0f} rpm)")
-        ax[0, 0].plot(cp_r, np.asarray(des.chord_cp) / INCH, "o", color=ax[0, 0].lines[-1].get_color())
+        ax[0, 0].plot(cp_r, np.asarray(des.chord_cp) / unit, "o", color=ax[0, 0].lines[-1].get_color())
         ax[0, 1].plot(r_fine / tip_radius, np.rad2deg(np.asarray(pchip(des.cp_radii, des.twist_cp, r_fine))), style,
                       label=label)
         ax[0, 1].plot(cp_r, np.rad2deg(np.asarray(des.twist_cp)), "o", color=ax[0, 1].lines[-1].get_color())
@@ -50,8 +60,8 @@ def plot_design_comparison(prob, x_initial, x_final, path, title="", labels=("in
             ax[3, 0].plot(rr, np.rad2deg(d["alpha"]), style, label=label)
     lo, hi = prob.settings.chord_bounds
     for b in (lo, hi):
-        ax[0, 0].axhline(b / INCH, color="0.7", lw=0.8, ls=":")
-    ax[0, 0].set(xlabel="r / R_tip", ylabel="chord [in]", title="chord")
+        ax[0, 0].axhline(b / unit, color="0.7", lw=0.8, ls=":")
+    ax[0, 0].set(xlabel="r / R_tip", ylabel=f"chord [{unit_name}]", title="chord")
     ax[0, 1].set(xlabel="r / R_tip", ylabel="twist [deg]", title="twist")
     ax[1, 0].set(xlabel="r / R_tip", ylabel="Np [N/m]", title="normal loading (per blade)")
     ax[1, 1].set(xlabel="r / R_tip", ylabel="Tp [N/m]", title="circumferential loading (per blade)")
