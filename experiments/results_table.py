@@ -39,7 +39,7 @@ STUDY = {
     "case5_total_noise_10db": "(not in the study: as case5_total_noise with the limit 10 dB below the baseline)",
     "case6": "like case 4, rpm ~4200, chord up mid-blade",
     "apc10x5": "(not in the study: the APC 10x5 example rotor at J = 0.4, thrust of the measured blade)",
-    "apc10x5_uvlm": "(not in the study: apc10x5 on the lattice, flat sections)",
+    "apc10x5_uvlm": "(not in the study: apc10x5 on the lattice, NACA 4412 camber lines)",
 }
 
 
