@@ -190,6 +190,7 @@ def rotor_aerodynamics(rotor, omega, settings: CaseSettings, details: bool = Fal
                                         num_chord=settings.num_chordwise_panels,
                                         wake_velocity=settings.wake_velocity,
                                         core_radius=settings.wake_core_radius,
+                                        convection_core_radius=settings.convection_core_radius,
                                         span_spacing=settings.span_spacing,
                                         span_strips=(None if settings.span_spacing == "stations"
                                                      else settings.num_stations))

@@ -437,6 +437,9 @@ class CaseSettings:
     # response smooth on fine strips (docs/studies.md, the mesh study); cases compare it with
     # a third of it in experiments/lattice_convergence.py
     wake_core_radius: float | None = None
+    # smoothing radius [m] of the free wake's convection (uvlm.LatticeNumerics.convection_core_radius):
+    # None, the segments' own cores. Fine tip strips need it for a smooth response (docs/studies.md)
+    convection_core_radius: float | None = None
     # optimizer
     method: str = "slsqp"
     maxiter: int = 300
@@ -485,10 +488,10 @@ class CaseSettings:
             raise ValueError(f"span_spacing must be 'stations' or 'tip_cosine', got {self.span_spacing!r}")
         if self.wake_velocity not in ("full", "axial"):
             raise ValueError(f"wake_velocity must be 'full' or 'axial', got {self.wake_velocity!r}")
-        if self.wake_core_radius is not None and not (_is_number(self.wake_core_radius)
-                                                      and self.wake_core_radius > 0):
-            raise ValueError(f"wake_core_radius must be None or a positive finite number [m], "
-                             f"got {self.wake_core_radius!r}")
+        for name in ("wake_core_radius", "convection_core_radius"):
+            value = getattr(self, name)
+            if value is not None and not (_is_number(value) and value > 0):
+                raise ValueError(f"{name} must be None or a positive finite number [m], got {value!r}")
         if not isinstance(self.wing_geometry, WingConfig):
             raise ValueError(f"wing_geometry must be a WingConfig (a [wing] table), "  # noqa: TRY004
                              f"got {type(self.wing_geometry)}")

@@ -197,6 +197,8 @@ def test_bad_input(case1, tmp_path):
     for bad in (0.0, -1e-3, float("nan"), "3 mm", True):
         with pytest.raises(ValueError, match="wake_core_radius"):
             CaseSettings(wake_core_radius=bad)
+        with pytest.raises(ValueError, match="convection_core_radius"):
+            CaseSettings(convection_core_radius=bad)
 
 
 def test_result_file_roundtrip_as_initial_design(case1, tmp_path):

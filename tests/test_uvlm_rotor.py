@@ -224,3 +224,22 @@ def _run_at(rotor, omega, settings, **numerics):
                                steps_per_revolution=settings.steps_per_revolution,
                                num_chord=settings.num_chordwise_panels, **numerics))
     return float(np.mean(np.asarray(sim.thrust)[-settings.steps_per_revolution:]))
+
+
+def test_convection_core_splits_the_velocity_call_exactly():
+    """With a vanishing convection core the two kernel calls (load points with the own cores,
+    wake nodes with the smoothed ones) give the one-call run; a real one moves only the wake."""
+    r = _rotor(6)
+    kw = dict(num_revolutions=1, steps_per_revolution=8, wake_chunks=1, initial_wake_revolutions=0.5)
+    one = _run(r, **kw)
+    split = _run(r, convection_core_radius=1e-12, **kw)
+    np.testing.assert_allclose(np.asarray(split.thrust), np.asarray(one.thrust), rtol=1e-10)
+    np.testing.assert_allclose(np.asarray(split.torque), np.asarray(one.torque), rtol=1e-10)
+    smooth = _run(r, convection_core_radius=0.003, **kw)
+    assert not np.allclose(np.asarray(smooth.thrust), np.asarray(one.thrust), rtol=1e-9)
+    # a prescribed wake is not convected by induced velocities: the smoothing changes nothing
+    fixed = _run(r, free_wake=False, **kw)
+    fixed_smooth = _run(r, free_wake=False, convection_core_radius=0.003, **kw)
+    np.testing.assert_array_equal(np.asarray(fixed_smooth.thrust), np.asarray(fixed.thrust))
+    with pytest.raises(ValueError, match="convection_core_radius"):
+        pj.uvlm.LatticeNumerics(convection_core_radius=-1.0)

@@ -100,6 +100,15 @@ class LatticeNumerics(eqx.Module):
             numerical regularization far below the half panel that separates a collocation
             point from its ring's legs); for a wing alone the wake's core radius.
         bound_core_fraction: see ``bound_core_radius`` (in (0, 0.5]; default 0.01).
+        convection_core_radius: smoothing radius [m] of the free wake's convection (> 0): where
+            the wake nodes' velocities are evaluated, every segment's squared core (bound and
+            wake) gets this radius squared added; the blade's boundary condition and loads keep
+            the segments' own cores. None (default): the own cores everywhere. Explicit Euler
+            convection of closely spaced trailing filaments with small cores (fine tip strips)
+            is unstable: the run stays bounded but its response to the design becomes rough and
+            its exact derivatives lose meaning (docs/studies.md, "The lattice mesh"); a
+            smoothed convection field keeps the map from design to loads smooth while the loads
+            still see the physical core.
         core_scale: multiplies every core radius, bound and wake, including the core growth
             (in (0, 100]; default 1; the core-convergence study divides the cores by 3).
         squire: Squire's parameter a1 [-] in rc^2 = rc0^2 + 4 * wake.LAMB_OSEEN (nu + a1 |Gamma|)
@@ -137,6 +146,7 @@ class LatticeNumerics(eqx.Module):
     core_radius: object = None
     bound_core_radius: object = None
     bound_core_fraction: object = 0.01
+    convection_core_radius: object = None
     core_scale: object = 1.0
     squire: object = 1e-4
     trailing_edge_offset: object = 0.25
@@ -187,6 +197,8 @@ class LatticeNumerics(eqx.Module):
         if self.bound_core_radius is not None:
             check_scalar(self.bound_core_radius, "bound_core_radius", lo=0.0)
         check_scalar(self.bound_core_fraction, "bound_core_fraction", lo=0.0, hi=0.5)
+        if self.convection_core_radius is not None:
+            check_scalar(self.convection_core_radius, "convection_core_radius", lo=0.0)
         check_scalar(self.core_scale, "core_scale", lo=0.0, hi=100.0)
         check_scalar(self.squire, "squire", lo=0.0, lo_open=False, hi=1.0)
         check_scalar(self.trailing_edge_offset, "trailing_edge_offset", lo=0.0, hi=1.0)

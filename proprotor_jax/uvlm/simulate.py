@@ -337,6 +337,7 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, ome
     numbers = dict(v_inf=v_inf, omega=omega, dt=dt, incidence=incidence, core_radius=n.core_radius,
                    bound_core_radius=n.bound_core_radius, bound_core_fraction=n.bound_core_fraction,
                    core_scale=n.core_scale, squire=n.squire, trailing_edge_offset=n.trailing_edge_offset,
+                   convection_core_radius=n.convection_core_radius,
                    start_azimuth=start_azimuth,
                    plunge=None if plunge is None else (dynamic(plunge[0]), dynamic(plunge[1])))
     numbers = {k: (v if isinstance(v, tuple) or v is None else dynamic(v)) for k, v in numbers.items()}
@@ -537,8 +538,10 @@ def _run(rotor, wing, air, corrections, camber, numbers, config: _RunConfig) -> 
         lus.append(jax.scipy.linalg.lu_factor(a))
     prescribed = [flow.freestream + (induced_axial * X_HAT if isinstance(g, RotorGroup) else 0.0)
                   for g in groups]
+    convection = numbers["convection_core_radius"]
+    convection_core2 = None if convection is None else (numbers["core_scale"] * convection) ** 2
     ctx = StepContext(groups, flow.dt, air, corrections, core2_fn, config.free_wake,
-                      config.axial_only, prescribed, lus, config.block)
+                      config.axial_only, prescribed, lus, config.block, convection_core2)
     out, snapshots = _march(ctx, geoms0, wakes0, gam0, bounds, num_initial, config)
     return _result(rotor, wing, air, strips, flow, out, snapshots, config)
 

@@ -267,7 +267,7 @@ class StepContext:
     """Everything the step needs that is fixed during the run (closed over by the scan)."""
 
     def __init__(self, groups, dt, air, corrections, core2_fn,
-                 free_wake, axial_only, prescribed_speeds, const_lu, block):
+                 free_wake, axial_only, prescribed_speeds, const_lu, block, convection_core2=None):
         self.groups = groups
         self.dt = dt
         self.air = air
@@ -278,6 +278,9 @@ class StepContext:
         self.prescribed_speeds = prescribed_speeds
         self.const_lu = const_lu  # per group LU of its own (constant) block
         self.block = block
+        # squared smoothing radius added to every core where the wake nodes' velocities are
+        # evaluated (LatticeNumerics.convection_core_radius), or None
+        self.convection_core2 = convection_core2
 
 
 def _flat(x):
@@ -430,12 +433,23 @@ def _total_induced(ctx: StepContext, geoms, mids, gammas, wakes, wsegs, capaciti
         for w in wakes:
             shapes.append(w.nodes[:, :-1].shape)
             targets.append(_flat(w.nodes[:, :-1]))
-    tranges = jnp.array([[0, num_bound_targets]], dtype=jnp.int64)
-    if ctx.free_wake:
-        tranges = jnp.concatenate([tranges, _wake_node_ranges(groups, capacities, active, num_bound_targets)])
+    segs = Segments.concatenate([bsegs, wsegs])
     sranges = jnp.concatenate([jnp.array([[0, bsegs.size]], dtype=jnp.int64),
                                _wake_segment_ranges(groups, capacities, active, bsegs.size)])
-    return _split(induced_velocity(jnp.concatenate(targets), Segments.concatenate([bsegs, wsegs]),
+    tranges = jnp.array([[0, num_bound_targets]], dtype=jnp.int64)
+    if ctx.free_wake and ctx.convection_core2 is not None:
+        # two calls: the load points see the segments' own cores, the wake nodes a smoothed field
+        bound_targets = jnp.concatenate(targets[:len(mids) * 2])
+        node_targets = jnp.concatenate(targets[len(mids) * 2:])
+        at_loads = induced_velocity(bound_targets, segs, ctx.block, segment_ranges=sranges)
+        smoothed = Segments(segs.a, segs.b, segs.gamma, segs.core2 + ctx.convection_core2)
+        at_nodes = induced_velocity(node_targets, smoothed, ctx.block,
+                                    target_ranges=_wake_node_ranges(groups, capacities, active, 0),
+                                    segment_ranges=sranges)
+        return _split(jnp.concatenate([at_loads, at_nodes]), shapes)
+    if ctx.free_wake:
+        tranges = jnp.concatenate([tranges, _wake_node_ranges(groups, capacities, active, num_bound_targets)])
+    return _split(induced_velocity(jnp.concatenate(targets), segs,
                                    ctx.block, target_ranges=tranges, segment_ranges=sranges), shapes)
 
 
