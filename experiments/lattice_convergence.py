@@ -10,12 +10,14 @@ operating point (case 6's blade without its wing). Prints and writes the thrust 
 changes against the settings' values.
 
     python experiments/lattice_convergence.py [--designs baseline case2 ...] [--out DIR] [--merge]
-        [--spacing stations|tip_cosine] [--stations N] [--core-radius M] [--refinements "2 x stations" ...]
+        [--spacing stations|tip_cosine] [--stations N] [--core-radius M]
+        [--convection-core-radius M] [--refinements "2 x stations" ...]
 
 ``--spacing tip_cosine`` starts from tip-clustered strips (one per station) instead of one
 strip at each uniformly spaced station; ``--refinements`` runs a subset (names as in the table;
 "4 x stations" only on request); ``--stations N`` refines from N stations instead of 20;
-``--core-radius M`` sets the initial wake core radius [m] (divided by 3 in "cores / 3").
+``--core-radius M`` sets the initial wake core radius [m] and ``--convection-core-radius M`` the
+smoothing radius of the wake's convection (both divided by 3 in "cores / 3").
 
 Writes DIR/results.json and DIR/table.md (default experiments/results/lattice_convergence).
 """
@@ -61,11 +63,11 @@ def design_of(label: str, case) -> pj.Design:
 
 @eqx.filter_jit
 def loads(rotor, omega, v_inf, air, num_chord, num_revolutions, steps_per_revolution, core_scale, spacing,
-          core_radius):
+          core_radius, convection_core_radius):
     strips = None if spacing == "stations" else rotor.num_stations
     numerics = pj.uvlm.LatticeNumerics(num_chord=num_chord, num_revolutions=num_revolutions,
                                        steps_per_revolution=steps_per_revolution, core_scale=core_scale,
-                                       core_radius=core_radius,
+                                       core_radius=core_radius, convection_core_radius=convection_core_radius,
                                        span_spacing=spacing, span_strips=strips)
     sim = pj.uvlm.simulate(rotor=rotor, v_inf=v_inf, omega=omega, air=air, numerics=numerics,
                            corrections=pj.uvlm.Corrections(prandtl_glauert=False))
@@ -73,10 +75,10 @@ def loads(rotor, omega, v_inf, air, num_chord, num_revolutions, steps_per_revolu
 
 
 def evaluate(design, air, v_inf, num_stations, num_chord, num_revolutions, steps_per_revolution, core_scale=1.0,
-             spacing="stations", core_radius=None):
+             spacing="stations", core_radius=None, convection_core_radius=None):
     rotor = pj.rotor_from_design(design, num_stations=num_stations)
     thrust, torque = loads(rotor, design.omega, v_inf, air, num_chord, num_revolutions, steps_per_revolution,
-                           core_scale, spacing, core_radius)
+                           core_scale, spacing, core_radius, convection_core_radius)
     return float(thrust), float(torque)
 
 
@@ -91,13 +93,18 @@ def main():
                     help="stations (one lattice strip each) of the settings refined from (default 20)")
     ap.add_argument("--core-radius", type=float, default=None,
                     help="initial wake core radius [m] (default: the lattice's, 0.002 x the tip radius)")
+    ap.add_argument("--convection-core-radius", type=float, default=None,
+                    help="smoothing radius [m] of the free wake's convection (default: none)")
     args = ap.parse_args()
+    if args.convection_core_radius is not None and not args.convection_core_radius > 0:
+        ap.error(f"--convection-core-radius must be > 0 m, got {args.convection_core_radius}")
     if args.core_radius is not None and not args.core_radius > 0:
         ap.error(f"--core-radius must be > 0 m, got {args.core_radius}")
     if args.stations < 2:
         ap.error(f"--stations must be >= 2, got {args.stations}")
     refinements = {name: station_multiple(REFINEMENTS[name], args.stations) for name in args.refinements}
-    settings = {**SETTINGS, "num_stations": args.stations, "spacing": args.spacing, "core_radius": args.core_radius}
+    settings = {**SETTINGS, "num_stations": args.stations, "spacing": args.spacing, "core_radius": args.core_radius,
+                "convection_core_radius": args.convection_core_radius}
     case = case_settings("case2")
     air = pj.Atmosphere(case.density, case.speed_of_sound, case.viscosity)
     out = pathlib.Path(args.out)
@@ -127,9 +134,13 @@ def main():
              "`python experiments/lattice_convergence.py"
              + ("" if args.spacing == "stations" else " --spacing tip_cosine")
              + ("" if args.stations == SETTINGS["num_stations"] else f" --stations {args.stations}")
-             + ("" if args.core_radius is None else f" --core-radius {args.core_radius:g}") + "`."
+             + ("" if args.core_radius is None else f" --core-radius {args.core_radius:g}")
+             + ("" if args.convection_core_radius is None
+                else f" --convection-core-radius {args.convection_core_radius:g}") + "`."
              + (" Wake core radius " + ("0.002 x the tip radius (the default)" if args.core_radius is None
-                                        else f"{args.core_radius * 1e3:.3g} mm") + "."), "",
+                                        else f"{args.core_radius * 1e3:.3g} mm") + "; wake convection "
+                + ("unsmoothed." if args.convection_core_radius is None
+                   else f"smoothed at {args.convection_core_radius * 1e3:.3g} mm.")), "",
              "| design | T [N] | Q [N m] | " + " | ".join(refinements) + " |",
              "|---|---|---|" + "---|" * len(refinements)]
     for label, r in rows.items():
