@@ -29,7 +29,7 @@ MODULES = [
     ("proprotor_jax.validation", None),
     ("proprotor_jax.spline", None),
     ("proprotor_jax.settings", ["CaseSettings", "RotorConfig", "WingConfig", "CompileKey", "load_polar"]),
-    ("proprotor_jax.problem", ["DesignProblem", "analyze", "case_rotor", "case_settings", "design_from_scaled",
+    ("proprotor_jax.problem", ["DesignProblem", "analyze", "case_air", "case_rotor", "case_settings", "design_from_scaled",
                                "load_initial_design", "design_from_result", "experiments_dir"]),
     ("proprotor_jax.optimizers", None),
     ("proprotor_jax.openmdao", None),

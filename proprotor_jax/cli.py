@@ -185,15 +185,14 @@ def _figures(args) -> int:
 def _spectrum_figure(prob, x, path) -> str:
     """Pressure spectrum at the case's microphone (steady loads of the case's model)."""
     from . import acoustics
-    from .atmosphere import Atmosphere
     from .plotting.acoustics import plot_spectrum
-    from .problem import case_rotor
+    from .problem import case_air, case_rotor
 
     s = prob.settings
     d = prob.details(x)
     design = prob.design_from_x(x)
     rotor = case_rotor(design, s)
-    air = Atmosphere(s.density, s.speed_of_sound, s.viscosity)
+    air = case_air(s)
     hist = acoustics.steady_rotor_noise(rotor, Np=d["Np"], Tp=d["Tp"], omega=float(design.omega), v_inf=s.v_inf,
                                         observer=s.observer, observer_moves_with_rotor=s.observer_moves_with_rotor,
                                         air=air)

@@ -157,7 +157,9 @@ def rotor_aerodynamics_and_noise(rotor, omega, settings: CaseSettings, with_oasp
     return out
 
 
-def _case_air(settings: CaseSettings) -> Atmosphere:
+def case_air(settings: CaseSettings) -> Atmosphere:
+    """The :class:`~proprotor_jax.Atmosphere` of a case: its ``density``, ``speed_of_sound``
+    and ``viscosity`` (a config's ``[operating_point]``), as every model of the case sees it."""
     return Atmosphere(settings.density, settings.speed_of_sound, settings.viscosity)
 
 
@@ -168,7 +170,7 @@ def rotor_aerodynamics(rotor, omega, settings: CaseSettings, details: bool = Fal
     result, what :func:`rotor_noise` needs); with ``details`` also the per-station loads Np,
     Tp [N/m] and section data (BEMT: alpha, cl, cd, phi, a, ap, W, F, converged; lattice:
     Np_t, Tp_t over the last revolution, cl, cd, alpha, wing_lift_coefficient)."""
-    air = _case_air(settings)
+    air = case_air(settings)
     v_inf = settings.v_inf
     out = {}
     if settings.model == "bemt":
@@ -225,7 +227,7 @@ def rotor_noise(rotor, omega, settings: CaseSettings, aero):
     :mod:`proprotor_jax.design_noise` metric. NaN (not an error) for an invalid acoustic
     evaluation: a source moving supersonically toward the microphone (Mr >= 1) or an
     observer window outside the source samples."""
-    air = _case_air(settings)
+    air = case_air(settings)
     if design_noise.uses_design_noise(settings):
         # total (tonal + broadband) noise or several observers (settings.noise_metric,
         # noise_observers): the value takes the "oaspl" slot, constraint and Jacobian unchanged
