@@ -129,18 +129,19 @@ def test_gradients_coarse_free_wake_smoothed_convection():
 
 
 @pytest.mark.slow
-def test_rpm_derivative_smooth_on_fine_tip_strips():
+def test_derivatives_smooth_on_fine_tip_strips():
     """40 tip-clustered strips at paper size (3 revolutions of 20 steps, 8 chordwise panels):
-    with the wake's convection smoothed at 0.01 R_tip the exact rpm and twist derivatives of
+    with the wake's convection smoothed at 0.03 R_tip the exact rpm and tip-twist derivatives of
     thrust and torque match central differences (docs/studies.md, "The lattice mesh"; without
-    the smoothing they differ by about 1 % at the case-2 optimum)."""
+    the smoothing they differ by about 1 % at the case-2 optimum, smoothed at 0.01 R_tip the
+    tip twist's still by 1-6 %)."""
     f = _make(40, 3, 20, num_chord=8, span_spacing="tip_cosine", span_strips=40,
-              convection_core_radius=0.01 * float(BASE.cp_radii[-1]))
+              convection_core_radius=0.03 * float(BASE.cp_radii[-1]))
     x0 = np.concatenate([[float(BASE.omega)], CHORD, np.asarray(BASE.twist_cp)])
     fj = jax.jit(f)
     vjp = jax.jit(lambda x, ct: jax.vjp(f, x)[1](ct)[0])
     grads = [np.asarray(vjp(jnp.asarray(x0), jnp.asarray(ct))) for ct in ([1.0, 0.0], [0.0, 1.0])]
-    for name, k in (("rpm", 0), ("twist_cp[4]", 11)):
+    for name, k in (("rpm", 0), ("twist_cp[5]", 12)):
         d = np.eye(13)[k] * abs(x0[k])
         study = central_difference_study(fj, x0, d, steps=(1e-4, 1e-5))
         assert_gradient_matches(np.array([g @ d for g in grads]), study, rtol=1e-5,
