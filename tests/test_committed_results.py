@@ -1,7 +1,9 @@
 """Every committed optimization result re-evaluates at its final design.
 
 For each experiments/results/<case>/result.json (and each timing rerun,
-experiments/results/timing_reruns/<case>/result.json): rebuild the case's problem from its config,
+experiments/results/timing_reruns/<case>/result.json, and each study the docs cite,
+experiments/results/lattice_convergence/<study>/result.json with its config in
+experiments/studies/): rebuild the case's problem from its config,
 evaluate the committed final design, and check that
 
 - the model gives the committed efficiency, thrust and torque (and OASPL when reported);
@@ -36,11 +38,19 @@ FEASIBILITY_ACCEPT = 1e-6
 def _committed():
     params = []
     # the committed runs, and the fresh timing reruns of experiments/results/timing_reruns/
-    for path in sorted(RESULTS.glob("*/result.json")) + sorted(RESULTS.glob("timing_reruns/*/result.json")):
+    # and the studies the docs cite (their configs in experiments/studies/)
+    for path in (sorted(RESULTS.glob("*/result.json")) + sorted(RESULTS.glob("timing_reruns/*/result.json"))
+                 + sorted(RESULTS.glob("lattice_convergence/*/result.json"))):
         result = json.loads(path.read_text())
         marks = [pytest.mark.slow] if result["model"] != "bemt" else []
         params.append(pytest.param(path, id=str(path.parent.relative_to(RESULTS)), marks=marks))
     return params
+
+
+def _config_of(case: str) -> str:
+    """A case's config: experiments/<case>.toml, else a study's experiments/studies/<case>.toml."""
+    study = RESULTS.parent / "studies" / f"{case}.toml"
+    return str(study) if not (RESULTS.parent / f"{case}.toml").is_file() and study.is_file() else case
 
 
 def test_results_exist():
@@ -52,7 +62,7 @@ def test_results_exist():
 def test_committed_result_reevaluates(path):
     result = json.loads(path.read_text())
     # "case" is the config's name (an auglag run of case 2 records "case2")
-    prob = pj.DesignProblem.from_case(result["case"])
+    prob = pj.DesignProblem.from_case(_config_of(result["case"]))
     assert result["success"], result["message"]
     x = np.asarray(result["x"], dtype=float)
     final = result["final"]
