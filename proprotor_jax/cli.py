@@ -89,15 +89,10 @@ def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
     current["rotor"]["polar_sha256"] = _polar_digest(current["rotor"], path.parent)
     if resume and path.is_file():
         stored = _portable(json.loads(path.read_text()), path.parent)
-        # a setting added after the history was written counts as its default there (a
-        # history from before [rotor] existed was written for the default, the study's rotor)
-        defaults = type(settings)().to_json()
-        stored = {**{k: v for k, v in defaults.items() if k not in stored}, **stored}
-        # likewise a rotor key added later (camber: None, flat sections) inside [rotor]
-        if isinstance(stored.get("rotor"), dict):
-            rotor_defaults = defaults["rotor"]
-            stored["rotor"] = {**{k: v for k, v in rotor_defaults.items() if k not in stored["rotor"]},
-                               **stored["rotor"]}
+        # a setting added after the history was written counts as its default there, also
+        # inside a table (a history from before [rotor] existed was written for the default,
+        # the study's rotor; one from before [rotor] camber for flat sections)
+        stored = _with_defaults(stored, type(settings)().to_json())
         a, b = _comparable(stored, path.parent), _comparable(current, path.parent)
         changed = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
         # the iteration limit and method may change between passes; the problem may not
@@ -107,6 +102,15 @@ def _check_resumed_settings(settings, path: pathlib.Path, resume: bool) -> None:
                              f"with different settings for {changed}; move the folder aside or "
                              f"restore the config")
     path.write_text(json.dumps(current, indent=2) + "\n")
+
+
+def _with_defaults(stored: dict, defaults: dict) -> dict:
+    """``stored`` with the keys it lacks taken from ``defaults``, table by table."""
+    out = {**defaults, **stored}
+    for key, value in defaults.items():
+        if isinstance(value, dict) and isinstance(stored.get(key), dict):
+            out[key] = _with_defaults(stored[key], value)
+    return out
 
 
 def _portable(settings: dict, folder: pathlib.Path) -> dict:

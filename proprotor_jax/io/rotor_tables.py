@@ -28,10 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..airfoil import Polar
+from ..airfoil import CAMBER_POINTS, Polar
 from ..geometry import Rotor
-
-CAMBER_POINTS = 21  #: chord fractions 0, 0.05, ..., 1 of the tabulated camber lines
 
 
 @dataclass(frozen=True)

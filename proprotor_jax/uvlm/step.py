@@ -436,7 +436,6 @@ def _total_induced(ctx: StepContext, geoms, mids, gammas, wakes, wsegs, capaciti
     segs = Segments.concatenate([bsegs, wsegs])
     sranges = jnp.concatenate([jnp.array([[0, bsegs.size]], dtype=jnp.int64),
                                _wake_segment_ranges(groups, capacities, active, bsegs.size)])
-    tranges = jnp.array([[0, num_bound_targets]], dtype=jnp.int64)
     if ctx.free_wake and ctx.convection_core2 is not None:
         # two calls: the load points see the segments' own cores, the wake nodes a smoothed field
         bound_targets = jnp.concatenate(targets[:len(mids) * 2])
@@ -447,6 +446,7 @@ def _total_induced(ctx: StepContext, geoms, mids, gammas, wakes, wsegs, capaciti
                                     target_ranges=_wake_node_ranges(groups, capacities, active, 0),
                                     segment_ranges=sranges)
         return _split(jnp.concatenate([at_loads, at_nodes]), shapes)
+    tranges = jnp.array([[0, num_bound_targets]], dtype=jnp.int64)
     if ctx.free_wake:
         tranges = jnp.concatenate([tranges, _wake_node_ranges(groups, capacities, active, num_bound_targets)])
     return _split(induced_velocity(jnp.concatenate(targets), segs,
