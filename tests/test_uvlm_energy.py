@@ -5,18 +5,23 @@ the actuator disk: for thrust T > 0 at flight speed V its efficiency T V / (Q Om
 below the Froude ideal 2 / (1 + sqrt(1 + T / (rho V^2 A / 2))), and whatever the thrust the
 induced power Q Omega - T V is not negative (the air cannot hand energy to a passive rotor
 beyond what the rotor takes out of it). Checked at 100 seeded random designs within the
-study's bounds (coarse lattice in the default run; the paper-size lattice in a slow test)
-and at the study's baseline. A violation is a modelling error (the flat-plate strips of an
+study's bounds, at the study's baseline and at every committed vortex-lattice optimum
+(experiments/results/case2..case6; coarse lattice in the default run, the cases' converged mesh
+in a slow test). A violation is a modelling error (the flat-plate strips of an
 earlier lattice gave eta = 6.5 on a wide-root design; docs/theory.md).
 
 Also: the default vortex cores do not depend on the design (the wake core is a fixed length
 per rotor, the bound cores follow the local panel size only).
 """
 
+import json
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
+
+from conftest import REPO_ROOT
 
 import proprotor_jax as pj
 from proprotor_jax.geometry import TIP_RADIUS
@@ -26,7 +31,9 @@ V = 37.43234
 AIR = pj.Atmosphere(1.225, 340.294, 1.7894e-5)
 BOUNDS = dict(rpm=(3000.0, 9000.0), chord=(0.0254, 0.127), twist_deg=(5.0, 85.0))
 COARSE = dict(num_stations=8, num_chord=4, num_revolutions=2, steps_per_revolution=12)
-PAPER = dict(num_stations=20, num_chord=8, num_revolutions=3, steps_per_revolution=20)
+# the cases' mesh (experiments/case2.toml): 40 tip-clustered strips, smoothed wake convection
+PAPER = dict(num_stations=40, num_chord=8, num_revolutions=3, steps_per_revolution=20,
+             span_spacing="tip_cosine", convection_core_radius=0.03 * TIP_RADIUS)
 
 
 def random_designs(count, seed=0):
@@ -41,19 +48,32 @@ def random_designs(count, seed=0):
     return out
 
 
+def committed_optima():
+    """The final designs of the committed vortex-lattice cases (result.json of cases 2-6)."""
+    out = []
+    for case in ("case2", "case3", "case4", "case5", "case6"):
+        path = REPO_ROOT / "experiments" / "results" / case / "result.json"
+        final = json.loads(path.read_text())["final"]
+        out.append(pj.Design(pj.rpm_to_omega(final["rpm"]), final["chord_cp"], final["twist_cp"]))
+    return out
+
+
 def froude_efficiency(thrust, tip_radius):
     area = np.pi * tip_radius**2
     return 2.0 / (1.0 + np.sqrt(1.0 + 2.0 * thrust / (AIR.density * area * V**2)))
 
 
-def make_runner(num_stations, num_chord, num_revolutions, steps_per_revolution):
+def make_runner(num_stations, num_chord, num_revolutions, steps_per_revolution,
+                span_spacing="stations", convection_core_radius=None):
     template = pj.rotor_from_design(pj.baseline_design(), num_stations=num_stations)
 
     @eqx.filter_jit
     def run(chord, twist, omega):
         rotor = eqx.tree_at(lambda r: (r.chord, r.twist), template, (chord, twist))
-        numerics = pj.uvlm.LatticeNumerics(num_chord=num_chord, num_revolutions=num_revolutions,
-                                           steps_per_revolution=steps_per_revolution)
+        numerics = pj.uvlm.LatticeNumerics(
+            num_chord=num_chord, num_revolutions=num_revolutions, steps_per_revolution=steps_per_revolution,
+            span_spacing=span_spacing, span_strips=None if span_spacing == "stations" else num_stations,
+            convection_core_radius=convection_core_radius)
         sim = pj.uvlm.simulate(rotor=rotor, v_inf=V, omega=omega, air=AIR,
                                corrections=pj.uvlm.Corrections.none(), numerics=numerics)
         return sim.mean_thrust_last_revolution, sim.mean_torque_last_revolution
@@ -90,15 +110,15 @@ def check_designs(settings, designs, label):
 
 
 def test_inviscid_lattice_never_beats_the_actuator_disk_coarse():
-    designs = [pj.baseline_design()] + random_designs(100)
+    designs = [pj.baseline_design()] + committed_optima() + random_designs(100)
     ratios = check_designs(COARSE, designs, "coarse lattice")
     assert len(ratios) >= 50  # most random designs produce thrust: the check is not vacuous
 
 
 @pytest.mark.slow
 def test_inviscid_lattice_never_beats_the_actuator_disk_paper_size():
-    designs = [pj.baseline_design()] + random_designs(100)
-    ratios = check_designs(PAPER, designs, "paper-size lattice")
+    designs = [pj.baseline_design()] + committed_optima() + random_designs(100)
+    ratios = check_designs(PAPER, designs, "the cases' lattice mesh")
     assert len(ratios) >= 50
 
 
