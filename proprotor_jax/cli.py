@@ -126,11 +126,24 @@ def _portable(settings: dict, folder: pathlib.Path) -> dict:
     return settings
 
 
+def _comparable_sections(rotor: dict) -> dict:
+    """A settings.json rotor table whose [[rotor.section]] entries are stood for by their
+    content (fraction and the files' SHA-256, as the compile key compares them), not paths."""
+    sections = rotor.get("sections")
+    if not isinstance(sections, list):
+        return rotor
+    keep = ("fraction", "polar_sha256", "contour_sha256")
+    return {**rotor, "sections": [{k: s.get(k) for k in keep} if isinstance(s, dict) else s
+                                  for s in sections]}
+
+
 def _polar_digest(rotor: dict, folder: pathlib.Path) -> str | None:
     """SHA-256 of the polar file of a settings.json rotor table (its path relative to
     ``folder`` or absolute), None where the file is missing."""
     import hashlib
 
+    if not isinstance(rotor.get("polar"), str):  # a sectioned rotor: digests per section
+        return None
     polar = pathlib.Path(rotor["polar"])
     polar = polar if polar.is_absolute() else folder.resolve() / polar
     return hashlib.sha256(polar.read_bytes()).hexdigest() if polar.is_file() else None
@@ -142,6 +155,9 @@ def _comparable(settings: dict, folder: pathlib.Path) -> dict:
     polar at another path (the package's copy, a config's data folder) compares equal and an
     edited polar file does not."""
     rotor = settings.get("rotor")
+    if isinstance(rotor, dict):
+        rotor = _comparable_sections(rotor)
+        settings = {**settings, "rotor": rotor}
     if not (isinstance(rotor, dict) and isinstance(rotor.get("polar"), str)):
         return settings
     rotor = dict(rotor)

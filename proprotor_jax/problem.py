@@ -118,9 +118,12 @@ def aerodynamics_and_noise(design: Design, settings: CaseSettings, with_oaspl: b
 def case_rotor(design: Design, settings: CaseSettings) -> Rotor:
     """The :class:`~proprotor_jax.Rotor` of a design in a case: PCHIP chord and twist at the
     case's ``num_stations`` stations between the hub and tip radii of ``settings.rotor``, with
-    its blade count, precone and polar. Differentiable in the design's arrays."""
+    its blade count, precone and polar (one for every station, or one per station interpolated
+    between the rotor's sections: ``RotorConfig.station_polars``). Differentiable in the
+    design's arrays."""
     r = settings.rotor
-    return rotor_from_design(design, num_stations=settings.num_stations, polar=r.polar_table(),
+    return rotor_from_design(design, num_stations=settings.num_stations,
+                             polar=r.station_polars(settings.num_stations),
                              hub_radius=r.hub_radius, tip_radius=r.tip_radius, num_blades=r.num_blades,
                              precone=r.precone)
 

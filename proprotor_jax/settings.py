@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import math
 import pathlib
 import tomllib
@@ -36,8 +37,11 @@ from .geometry import (
     NUM_BLADES,
     TIP_RADIUS,
     Design,
+    default_stations,
     rpm_to_omega,
 )
+from .io.rotor_tables import camber_line, is_section_polar_file, section_polar
+from .sections import station_section
 from .validation import check_count
 
 INCH = 0.0254
@@ -59,18 +63,129 @@ def _number_tuple(value, key: str) -> tuple:
     return tuple(float(v) for v in value)
 
 
-@functools.lru_cache(maxsize=16)
-def load_polar(path: str) -> Polar:
-    """The :class:`~proprotor_jax.Polar` of a polar file, read once per path: a ``.csv``
-    (long format, ``alpha_deg, Re, CL, CD``; :meth:`Polar.from_csv`) or a CCBlade-format
-    file in degrees (:meth:`Polar.from_file`). ValueError naming the path when it is missing."""
+@functools.lru_cache(maxsize=64)
+def load_polar(path: str, digest: str | None = None) -> Polar:
+    """The :class:`~proprotor_jax.Polar` of a polar file, read once per (path, ``digest``): a
+    ``.csv`` in long format (``alpha_deg, Re, CL, CD``; :meth:`Polar.from_csv`) or with the
+    columns ``Alpha, Cl, Cd`` (degrees, one Reynolds number, FLOWUnsteady's section polars:
+    :func:`proprotor_jax.io.rotor_tables.section_polar`, extended to +-180 deg), or a
+    CCBlade-format file in degrees (:meth:`Polar.from_file`). ``digest`` (the file's SHA-256)
+    only keys the cache, so that an edited file is read again. ValueError naming the path
+    when it is missing or does not parse."""
     if path.lower().endswith(".csv"):
+        if is_section_polar_file(path):
+            return section_polar(path, digest)
         return Polar.from_csv(path)
     return Polar.from_file(path, angle_unit="deg")
 
 
+def file_digest(path: str) -> str:
+    """SHA-256 (hex) of a file's bytes."""
+    return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()
+
+
 def _packaged_study_polar() -> str:
     return str(resources.files("proprotor_jax").joinpath("data/naca0012_neuralfoil_360.csv"))
+
+
+@dataclasses.dataclass(frozen=True)
+class SectionConfig:
+    """One airfoil section of a rotor: what a ``[[rotor.section]]`` entry of a config gives.
+
+    Fields:
+        fraction: the section's radius as a fraction of the tip radius, r / R_tip (the
+            convention of ``control_point_fractions``; not FLOWUnsteady's span position
+            (r - R_hub) / (R_tip - R_hub)), in [R_hub / R_tip, 1].
+        polar: path of the section's polar file (absolute once read from a config), a format
+            :func:`load_polar` reads.
+        contour: None, or the path of an airfoil coordinate file (x/c, y/c from the trailing
+            edge over the upper surface to the leading edge and back;
+            :func:`proprotor_jax.io.rotor_tables.camber_line`) giving the lattice's camber line.
+
+    The SHA-256 of the files (``polar_sha256``, ``contour_sha256``, computed at construction)
+    stand for them in comparisons and hashes: the paths do not (compare=False), so the same
+    tables at another path share a compilation and an edited file does not.
+    Raises ValueError naming the field for a missing file or a fraction that is not a number.
+    """
+
+    fraction: float
+    polar: str = dataclasses.field(compare=False)
+    contour: str | None = dataclasses.field(default=None, compare=False)
+    polar_sha256: str = dataclasses.field(init=False, default="")
+    contour_sha256: str | None = dataclasses.field(init=False, default=None)
+
+    KEYS = ("fraction", "polar", "contour")
+
+    def __post_init__(self):
+        if not _is_number(self.fraction):
+            raise ValueError(f"fraction must be a finite number (r / R_tip), got {self.fraction!r}")
+        for name in ("polar", "contour"):
+            path = getattr(self, name)
+            if name == "contour" and path is None:
+                continue
+            if not isinstance(path, str) or not pathlib.Path(path).is_file():
+                raise ValueError(f"{name}: no {name} file at {path!r}")
+        object.__setattr__(self, "polar_sha256", file_digest(self.polar))
+        if self.contour is not None:
+            object.__setattr__(self, "contour_sha256", file_digest(self.contour))
+
+    def polar_table(self) -> Polar:
+        """The section's :class:`~proprotor_jax.Polar` (read once per content)."""
+        return load_polar(self.polar, self.polar_sha256)
+
+    def camber_line(self) -> np.ndarray:
+        """(CAMBER_POINTS,) the contour's mean camber line (heights / chord at equally spaced
+        chord fractions); ValueError where the section has no contour."""
+        if self.contour is None:
+            raise ValueError("contour: this section has none")
+        return camber_line(self.contour)
+
+    @classmethod
+    def from_mapping(cls, table, folder: pathlib.Path) -> "SectionConfig":
+        """A section from one ``[[rotor.section]]`` table; paths relative to ``folder``.
+        ValueError naming the key: unknown or missing key, wrong type, missing file."""
+        if not isinstance(table, dict):
+            raise ValueError("must be a table with keys fraction, polar[, contour]")  # noqa: TRY004
+        unknown = sorted(set(table) - set(cls.KEYS))
+        if unknown:
+            raise ValueError(f"unknown keys {unknown} (known: {list(cls.KEYS)})")
+        missing = [k for k in ("fraction", "polar") if k not in table]
+        if missing:
+            raise ValueError(f"missing keys {missing}")
+        paths = {}
+        for key in ("polar", "contour"):
+            if key not in table:
+                continue
+            if not isinstance(table[key], str) or not table[key]:
+                raise ValueError(f"{key} must be a path (a string), got {table[key]!r}")
+            path = pathlib.Path(table[key])
+            paths[key] = str(path if path.is_absolute() else (folder / path).resolve())
+        fraction = table["fraction"]
+        if not _is_number(fraction):
+            raise ValueError(f"fraction must be a finite number (r / R_tip), got {fraction!r}")
+        return cls(float(fraction), **paths)
+
+
+def _station_sections(rotor: "RotorConfig", num_stations: int):
+    """(polars, camber (n, K) or None) of the analysis stations of a sectioned rotor."""
+    return _cached_station_sections(rotor.sections, rotor.hub_radius, rotor.tip_radius, num_stations)
+
+
+@functools.lru_cache(maxsize=32)
+def _cached_station_sections(sections: tuple, hub: float, tip: float, num_stations: int):
+    fractions = [s.fraction for s in sections]
+    polars = [s.polar_table() for s in sections]
+    with_contour = sections[0].contour is not None
+    camber = np.stack([s.camber_line() for s in sections]) if with_contour else None
+    out = [station_section(fractions, polars, float(r / tip), camber, name=f"r/R={r / tip:.3f}")
+           for r in default_stations(num_stations, hub, tip)]
+    station_polars = tuple(p for p, _ in out)
+    lines = np.stack([c for _, c in out]) if with_contour else None
+    # stations that all share one polar are a one-polar rotor: the vectorized lookup (and the
+    # native BEMT root finder) apply, and the values are those of the `polar` key's rotor
+    if all(p is station_polars[0] for p in station_polars):
+        return station_polars[0], lines
+    return station_polars, lines
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,8 +197,9 @@ class RotorConfig:
         tip_radius, hub_radius: [m], 0 <= hub < tip.
         precone_deg: blade precone [deg] (BEMT; the lattice needs 0).
         polar: path of the airfoil polar file of every station (absolute once read from a
-            config, where it is relative to the config file): ``.csv`` long format or a
-            CCBlade-format file in degrees (:func:`load_polar`).
+            config, where it is relative to the config file): a format :func:`load_polar`
+            reads; None where ``sections`` are given (the default: the study's polar, filled
+            in at construction when ``sections`` is None).
         control_point_fractions: (n_cp,) radii r / R_tip of the chord and twist control
             points (the same for both curves), strictly increasing, within the blade
             (hub / tip <= r / R_tip <= 1); n_cp >= 2 sets the design vector's length 1 + 2 n_cp.
@@ -101,6 +217,12 @@ class RotorConfig:
             (its polar's lift already has the section's camber); the lattice's lift comes
             from the camber surface, the polar giving its section drag and stall limit only
             (:mod:`proprotor_jax.uvlm.corrections`).
+        sections: None, or a tuple of :class:`SectionConfig` (>= 1, fractions strictly
+            increasing, on the blade) instead of ``polar``: the polar of a station at r /
+            R_tip = f is interpolated linearly in r between the two sections around f (the
+            nearest one beyond their range; :mod:`proprotor_jax.sections`), for the BEMT and
+            the lattice alike. With contours (all sections or none) they give the lattice's
+            camber lines, interpolated likewise; ``camber`` must then be None.
 
     The baseline's rpm is the case's ``initial_rpm``. Frozen and hashable (part of the
     compile-cache key of the case). Construction validates (ValueError naming the field);
@@ -115,17 +237,18 @@ class RotorConfig:
     tip_radius: float = TIP_RADIUS
     hub_radius: float = HUB_RADIUS
     precone_deg: float = 0.0
-    polar: str = dataclasses.field(default_factory=_packaged_study_polar)
+    polar: str | None = None
     control_point_fractions: tuple = CONTROL_POINT_FRACTIONS
     reference_chord: float = BASELINE_CHORD
     baseline_chord_cp: tuple = (BASELINE_CHORD,) * len(CONTROL_POINT_FRACTIONS)
     baseline_twist_cp_deg: tuple | None = None
     baseline_pitch: float | None = GEOMETRIC_PITCH
     camber: str | None = None
+    sections: tuple | None = None
 
     #: the keys of a config's [rotor] table (and of its [rotor.baseline] sub-table)
     KEYS = ("num_blades", "tip_radius", "hub_radius", "precone_deg", "polar",
-            "control_point_fractions", "num_control_points", "reference_chord", "camber", "baseline")
+            "control_point_fractions", "num_control_points", "reference_chord", "camber", "baseline", "section")
     BASELINE_KEYS = ("chord_cp", "twist_cp_deg", "pitch")
 
     def __post_init__(self):
@@ -141,8 +264,7 @@ class RotorConfig:
             raise ValueError(f"hub_radius ({self.hub_radius} m) must be < tip_radius ({self.tip_radius} m)")
         if not (_is_number(self.precone_deg) and abs(self.precone_deg) < 90):
             raise ValueError(f"precone_deg must be a finite number in (-90, 90) [deg], got {self.precone_deg!r}")
-        if not isinstance(self.polar, str) or not pathlib.Path(self.polar).is_file():
-            raise ValueError(f"polar: no polar file at {self.polar!r}")
+        self._check_polar_and_sections()
         f = _number_tuple(self.control_point_fractions, "control_point_fractions")
         if len(f) < 2 or not all(b > a for a, b in zip(f, f[1:])):
             raise ValueError(f"control_point_fractions must be >= 2 strictly increasing r / R_tip, got {f}")
@@ -172,6 +294,36 @@ class RotorConfig:
             except ValueError as exc:
                 raise ValueError(f"camber: {exc}") from exc
 
+    def _check_polar_and_sections(self):
+        if self.sections is None:
+            if self.polar is None:  # the default rotor's: the study's polar
+                object.__setattr__(self, "polar", _packaged_study_polar())
+            if not isinstance(self.polar, str) or not pathlib.Path(self.polar).is_file():
+                raise ValueError(f"polar: no polar file at {self.polar!r}")
+            return
+        if self.polar is not None:
+            raise ValueError("polar and section are mutually exclusive: give one polar for every "
+                             "station or [[rotor.section]] entries, not both")
+        sections = self.sections
+        if not (isinstance(sections, tuple) and len(sections) >= 1
+                and all(isinstance(x, SectionConfig) for x in sections)):
+            raise ValueError(f"section must be a tuple of >= 1 SectionConfig ([[rotor.section]] "
+                             f"entries), got {sections!r}")
+        f = [x.fraction for x in sections]
+        if not all(b > a for a, b in zip(f, f[1:])):
+            raise ValueError(f"section: fractions must be strictly increasing r / R_tip, got {f}")
+        lowest = self.hub_radius / self.tip_radius
+        if f[0] < lowest - 1e-12 or f[-1] > 1.0 + 1e-12:
+            raise ValueError(f"section: fractions must lie on the blade, hub_radius / tip_radius = "
+                             f"{lowest:.6g} <= r / R_tip <= 1, got {f}")
+        contours = [x.contour is not None for x in sections]
+        if any(contours) and not all(contours):
+            k = contours.index(False)
+            raise ValueError(f"section[{k}].contour: give a contour for every section or for none")
+        if all(contours) and self.camber is not None:
+            raise ValueError("camber and section contours are mutually exclusive: the contours "
+                             "give the camber lines")
+
     @property
     def num_control_points(self) -> int:
         return len(self.control_point_fractions)
@@ -187,13 +339,29 @@ class RotorConfig:
         return float(np.deg2rad(self.precone_deg))
 
     def polar_table(self) -> Polar:
-        """The :class:`~proprotor_jax.Polar` of ``polar`` (read once per path)."""
+        """The :class:`~proprotor_jax.Polar` of ``polar`` (read once per path). ValueError for
+        a sectioned rotor (``sections``), whose polars are per station (:meth:`station_polars`)."""
+        if self.sections is not None:
+            raise ValueError("polar: this rotor has sections, one polar per station (station_polars)")
         return load_polar(self.polar)
+
+    def station_polars(self, num_stations: int):
+        """The polar of the rotor's ``num_stations`` analysis stations (the design's stations,
+        :func:`proprotor_jax.geometry.default_stations` between hub and tip): one
+        :class:`~proprotor_jax.Polar` shared by all (``polar``, or sections whose stations all
+        get one polar), else a tuple with one per station, interpolated between the sections.
+        Built once per (sections' content, stations)."""
+        if self.sections is None:
+            return self.polar_table()
+        return _station_sections(self, num_stations)[0]
 
     def camber_lines(self, num_stations: int):
         """(num_stations, CAMBER_POINTS) mean camber lines (heights / chord at equally spaced
-        chord fractions, ``pj.uvlm.simulate(camber=...)``), the same at every station; None
-        for flat sections (``camber`` None)."""
+        chord fractions, ``pj.uvlm.simulate(camber=...)``) at the analysis stations: the
+        sections' contours interpolated in r, or ``camber``'s NACA line at every station; None
+        for flat sections (neither)."""
+        if self.sections is not None and self.sections[0].contour is not None:
+            return _station_sections(self, num_stations)[1]
         if self.camber is None:
             return None
         return np.tile(naca4_mean_line(self.camber, CAMBER_POINTS), (num_stations, 1))
@@ -213,15 +381,16 @@ class RotorConfig:
 
     @classmethod
     def from_mapping(cls, table, folder: pathlib.Path) -> "RotorConfig":
-        """The rotor of a config's ``[rotor]`` table; ``polar`` is resolved relative to
-        ``folder`` (the config's folder). ValueError naming ``rotor.<key>``: unknown key,
-        wrong type, missing key or file, a failed check."""
+        """The rotor of a config's ``[rotor]`` table; ``polar`` (or each ``[[rotor.section]]``'s
+        ``polar`` and ``contour``) is resolved relative to ``folder`` (the config's folder).
+        ValueError naming ``rotor.<key>`` (``rotor.section[k].<key>``): unknown key, wrong
+        type, missing key or file, both or neither of ``polar`` and ``section``, a failed check."""
         if not isinstance(table, dict):
             raise ValueError("rotor must be a [rotor] table")  # noqa: TRY004
         unknown = sorted(set(table) - set(cls.KEYS))
         if unknown:
             raise ValueError(f"unknown keys in [rotor]: {unknown} (known: {list(cls.KEYS)})")
-        required = ("num_blades", "tip_radius", "hub_radius", "polar", "control_point_fractions",
+        required = ("num_blades", "tip_radius", "hub_radius", "control_point_fractions",
                     "reference_chord", "baseline")
         missing = [k for k in required if k not in table]
         if missing:
@@ -246,12 +415,7 @@ class RotorConfig:
             except ValueError as exc:
                 raise ValueError(f"rotor.camber: {exc}") from exc
             camber = camber.strip().lower() if m > 0 else None  # symmetric: flat, the default
-        if not isinstance(table["polar"], str) or not table["polar"]:
-            raise ValueError(f"rotor.polar must be a path (a string), got {table['polar']!r}")
-        polar = pathlib.Path(table["polar"])
-        polar = polar if polar.is_absolute() else (folder / polar).resolve()
-        if not polar.is_file():
-            raise ValueError(f"rotor.polar: no polar file at {str(polar)!r}")
+        polar, sections = cls._polar_or_sections(table, folder)
         fields = {}
         try:
             fractions = _number_tuple(table["control_point_fractions"], "control_point_fractions")
@@ -265,7 +429,7 @@ class RotorConfig:
                              f"number of control_point_fractions ({len(fractions)})")
         fields.update(num_blades=table["num_blades"], tip_radius=float(table["tip_radius"]),
                       hub_radius=float(table["hub_radius"]),
-                      precone_deg=float(table.get("precone_deg", 0.0)), polar=str(polar),
+                      precone_deg=float(table.get("precone_deg", 0.0)), polar=polar, sections=sections,
                       control_point_fractions=fractions, reference_chord=float(table["reference_chord"]),
                       baseline_chord_cp=chord, baseline_twist_cp_deg=twist,
                       baseline_pitch=baseline.get("pitch"), camber=camber)
@@ -273,6 +437,36 @@ class RotorConfig:
             return cls(**fields)
         except ValueError as exc:
             raise ValueError(f"rotor.{exc}") from exc
+
+    @staticmethod
+    def _polar_or_sections(table, folder: pathlib.Path):
+        """(polar path or None, sections or None) of a [rotor] table: exactly one of ``polar``
+        and ``section`` (ValueError naming the key otherwise)."""
+        if "polar" in table and "section" in table:
+            raise ValueError("rotor.polar and rotor.section are mutually exclusive: give one polar for "
+                             "every station or [[rotor.section]] entries, not both")
+        if "section" in table:
+            entries = table["section"]
+            if not isinstance(entries, list) or not entries:
+                raise ValueError("rotor.section must be one or more [[rotor.section]] tables, got "
+                                 f"{entries!r}")
+            sections = []
+            for k, entry in enumerate(entries):
+                try:
+                    sections.append(SectionConfig.from_mapping(entry, folder))
+                except ValueError as exc:  # name the key where the message starts with one
+                    sep = "." if str(exc).startswith(SectionConfig.KEYS) else ": "
+                    raise ValueError(f"rotor.section[{k}]{sep}{exc}") from exc
+            return None, tuple(sections)
+        if "polar" not in table:
+            raise ValueError("rotor: missing key polar (or [[rotor.section]] entries)")
+        if not isinstance(table["polar"], str) or not table["polar"]:
+            raise ValueError(f"rotor.polar must be a path (a string), got {table['polar']!r}")
+        polar = pathlib.Path(table["polar"])
+        polar = polar if polar.is_absolute() else (folder / polar).resolve()
+        if not polar.is_file():
+            raise ValueError(f"rotor.polar: no polar file at {str(polar)!r}")
+        return str(polar), None
 
 
 @dataclasses.dataclass(frozen=True)

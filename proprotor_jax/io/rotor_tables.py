@@ -13,9 +13,11 @@ along the lower surface; polars are CSV with columns Alpha [deg], Cl, Cd (Cm ign
 Reynolds number each. Sweep and height tables are read by nobody here: the lattice puts the
 quarter-chord line on the radial axis (stated where the validations use it).
 
-Between the tabulated airfoil sections the section properties are blended linearly in r/R:
-the polar of a station is (1 - w) P_a + w P_b on a common angle grid, its camber line likewise.
-Each blended polar is extended beyond its tabulated angles to +-180 deg with flat-plate
+Between the tabulated airfoil sections the section properties are blended linearly in r/R
+(:mod:`proprotor_jax.sections`, the implementation a config's ``[[rotor.section]]`` shares):
+each section's polar is tabulated on one angle grid (:data:`SECTION_ALPHA`,
+:func:`section_polar`), the polar of a station is (1 - w) P_a + w P_b on it, its camber line
+likewise. Each section polar is extended beyond its tabulated angles to +-180 deg with flat-plate
 coefficients (cl = 2 sin a cos a, cd = cd_edge + 2 sin^2 a, blended over 10 deg), which the
 BEMT's bracketing needs and which no design point here reaches.
 """
@@ -23,6 +25,7 @@ BEMT's bracketing needs and which no design point here reaches.
 from __future__ import annotations
 
 import csv
+import functools
 import pathlib
 from dataclasses import dataclass
 
@@ -30,6 +33,7 @@ import numpy as np
 
 from ..airfoil import CAMBER_POINTS, Polar
 from ..geometry import Rotor
+from ..sections import station_section
 
 
 @dataclass(frozen=True)
@@ -64,19 +68,40 @@ class TabulatedRotor:
         return rotor, np.stack(camber)
 
     def section_at(self, fraction: float) -> tuple[Polar, np.ndarray]:
-        """(polar, camber line at CAMBER_POINTS) blended at r/R = ``fraction``."""
-        r = np.array([s[0] for s in self.sections])
-        k = int(np.clip(np.searchsorted(r, fraction) - 1, 0, len(r) - 2))
-        w = float(np.clip((fraction - r[k]) / max(r[k + 1] - r[k], 1e-12), 0.0, 1.0))
-        a, b = self.sections[k], self.sections[k + 1]
-        alpha = np.deg2rad(np.concatenate([np.arange(-180.0, -30.0, 5.0), np.arange(-30.0, 30.0, 0.5),
+        """(polar, camber line at CAMBER_POINTS) blended at r/R = ``fraction``
+        (:func:`proprotor_jax.sections.station_section`)."""
+        fractions = [s[0] for s in self.sections]
+        polars = [section_polar(s[2]) for s in self.sections]
+        camber = np.stack([camber_line(s[1]) for s in self.sections])
+        return station_section(fractions, polars, fraction, camber, name=f"{self.name} r/R={fraction:.3f}")
+
+
+#: angles [rad] on which a section polar file is tabulated (:func:`section_polar`): 5 deg
+#: steps beyond +-30 deg, 0.5 deg within
+SECTION_ALPHA = np.deg2rad(np.concatenate([np.arange(-180.0, -30.0, 5.0), np.arange(-30.0, 30.0, 0.5),
                                            np.arange(30.0, 180.1, 5.0)]))
-        cla, cda = extended_coefficients(read_polar_table(a[2]), alpha)
-        clb, cdb = extended_coefficients(read_polar_table(b[2]), alpha)
-        polar = Polar(alpha, (1 - w) * cla + w * clb, (1 - w) * cda + w * cdb,
-                      name=f"{self.name} r/R={fraction:.3f}")
-        camber = (1 - w) * camber_line(a[1]) + w * camber_line(b[1])
-        return polar, camber
+
+
+@functools.lru_cache(maxsize=64)
+def _cached_section_polar(path: str, digest: str | None) -> Polar:
+    cl, cd = extended_coefficients(read_polar_table(path), SECTION_ALPHA)
+    return Polar(SECTION_ALPHA, cl, cd, name=pathlib.Path(path).name)
+
+
+def section_polar(path, digest: str | None = None) -> Polar:
+    """The :class:`~proprotor_jax.Polar` of one section's polar CSV (columns Alpha [deg], Cl,
+    Cd): :func:`extended_coefficients` on :data:`SECTION_ALPHA`, one Reynolds number. Read
+    once per (path, ``digest``): pass the file's SHA-256 as ``digest`` to read an edited file
+    again. ValueError naming the file when it is missing or does not parse."""
+    return _cached_section_polar(str(path), digest)
+
+
+def is_section_polar_file(path) -> bool:
+    """Whether ``path`` is a polar CSV of this format: its first row names the columns
+    Alpha, Cl and Cd (case-insensitive)."""
+    rows = _read_rows(pathlib.Path(path))
+    head = {h.strip().lower() for h in rows[0]} if rows else set()
+    return {"alpha", "cl", "cd"} <= head
 
 
 def _read_rows(path: pathlib.Path):
@@ -167,4 +192,4 @@ def camber_line(path) -> np.ndarray:
 
 
 __all__ = ["TabulatedRotor", "read_rotor_tables", "read_polar_table", "extended_coefficients",
-           "camber_line", "CAMBER_POINTS"]
+           "camber_line", "section_polar", "is_section_polar_file", "SECTION_ALPHA", "CAMBER_POINTS"]
