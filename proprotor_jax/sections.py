@@ -18,6 +18,7 @@ Outside the sections' range a station takes the nearest section (w clamped to [0
 
 from __future__ import annotations
 
+import jax
 import numpy as np
 
 from .airfoil import Polar
@@ -55,7 +56,10 @@ def _tables_on(polar: Polar, alpha: np.ndarray, log10_re: np.ndarray | None):
     if own_re and np.array_equal(alpha, np.asarray(polar.alpha)):
         return np.asarray(polar.cl_table), np.asarray(polar.cd_table)
     re = None if polar.num_reynolds == 1 else 10.0 ** log10_re[:, None]
-    cl, cd = polar(alpha[None, :], re)
+    # tables are data: evaluate eagerly also when first built inside a jit trace (the
+    # station polars are cached and must not hold tracers)
+    with jax.ensure_compile_time_eval():
+        cl, cd = polar(alpha[None, :], re)
     rows = 1 if log10_re is None else log10_re.size
     return np.broadcast_to(np.asarray(cl), (rows, alpha.size)), np.broadcast_to(np.asarray(cd), (rows, alpha.size))
 

@@ -105,7 +105,8 @@ class SectionConfig:
     The SHA-256 of the files (``polar_sha256``, ``contour_sha256``, computed at construction)
     stand for them in comparisons and hashes: the paths do not (compare=False), so the same
     tables at another path share a compilation and an edited file does not.
-    Raises ValueError naming the field for a missing file or a fraction that is not a number.
+    Raises ValueError naming the field for a missing file, a file that does not parse or a
+    fraction that is not a number.
     """
 
     fraction: float
@@ -128,6 +129,14 @@ class SectionConfig:
         object.__setattr__(self, "polar_sha256", file_digest(self.polar))
         if self.contour is not None:
             object.__setattr__(self, "contour_sha256", file_digest(self.contour))
+        # parse both now (cached), so that a file that does not parse is named with its key
+        # when the config is read, not at the first evaluation
+        for name, read in (("polar", self.polar_table), ("contour", self.camber_line)):
+            if getattr(self, name) is not None:
+                try:
+                    read()
+                except ValueError as exc:
+                    raise ValueError(f"{name}: {exc}") from exc
 
     def polar_table(self) -> Polar:
         """The section's :class:`~proprotor_jax.Polar` (read once per content)."""
