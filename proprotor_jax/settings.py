@@ -759,7 +759,7 @@ class CaseSettings:
     def from_toml(cls, path) -> "CaseSettings":
         """The settings of the TOML config at ``path``. Sections are flattened into the
         fields (``[rotor]`` and ``[wing]`` are tables of their own: :class:`RotorConfig`,
-        :class:`WingConfig`); relative paths (the polar, ``initial_design``,
+        :class:`WingConfig`); relative paths (the polar or the sections' files, ``initial_design``,
         ``reference_design``) are relative to the config file. Fields a config does not give
         keep their defaults.
 

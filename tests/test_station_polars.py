@@ -111,7 +111,7 @@ def test_station_polar_is_the_linear_interpolation_of_the_sections(tmp_path):
     """Sections A at r / R_tip = 0.3 and B at 0.9: a station at f between them has
     (1 - w) A + w B with w = (f - 0.3) / 0.6, A and B read directly with pj.Polar.from_file.
     Exact (1e-12) at the union of the two polars' angle knots; between knots within 1e-3 in cl
-    and cd (Akima's slopes through the blended values; measured 3e-4); below 0.3 exactly A.
+    and cd (Akima's slopes through the blended values; measured 3.6e-4); below 0.3 exactly A.
     The BEMT's section cl and cd at its solved angles agree to the same 1e-3."""
     pa_file, pb_file = _polar_files(tmp_path)
     sections = [{"fraction": 0.3, "polar": "a.dat"}, {"fraction": 0.9, "polar": "b.dat"}]
@@ -384,7 +384,8 @@ def test_dji9443_config_gives_the_rotor_table_path(reference_dir):
 def test_dji9443_lattice_takes_the_contours(reference_dir):
     """A tiny lattice (6 stations, 2 chordwise panels, one revolution of 8 steps, axial wake)
     of the DJI config's baseline at 5400 rpm: with the contours' camber lines it makes more
-    thrust than with flat sections (the same polars), so the contours reach the lattice."""
+    thrust than with flat sections (the same polars), so the contours reach the lattice
+    (measured 1.95 N against 1.40 N)."""
     s = pj.CaseSettings.from_toml(EXPERIMENTS / "dji9443_climb.toml").replace(
         model="uvlm", num_stations=6, num_revolutions=1, steps_per_revolution=8, num_chordwise_panels=2,
         wake_velocity="axial")
