@@ -3,7 +3,7 @@ contour): the polars reach the BEMT interpolated linearly in r between the secti
 contours give the lattice's camber lines, bad input names the file and the key, the compile
 key follows the tables' content, and the DJI 9443 example (experiments/dji9443_climb.toml)
 gives what the rotor-table validation path gives.
-Budget: ~4 min on a loaded 2-core CPU (a few BEMT solves with per-station polars, one gradient
+Budget: ~1-1.5 min on a loaded 2-core CPU (a few BEMT solves with per-station polars, one gradient
 compile, two tiny lattice runs).
 """
 
@@ -398,3 +398,21 @@ def test_dji9443_lattice_takes_the_contours(reference_dir):
               for name, case in (("contours", s), ("flat", flat))}
     print(f"tiny lattice thrust: {thrust}")
     assert np.isfinite(thrust["contours"]) and thrust["contours"] > 1.2 * thrust["flat"] > 0
+
+
+def test_span_interval_and_blend_weights(tmp_path):
+    """span_interval's (k, w) by hand at, between and beyond the sections; blend_polars
+    rejects a weight outside [0, 1] and returns the end polars themselves at w = 0 and 1."""
+    from proprotor_jax.sections import blend_polars, span_interval
+
+    f = [0.2, 0.5, 1.0]
+    assert span_interval(f, 0.35) == (0, pytest.approx(0.5))
+    assert span_interval(f, 0.6) == (1, pytest.approx(0.2))
+    assert span_interval(f, 0.1) == (0, 0.0) and span_interval(f, 1.0) == (1, 1.0)
+    assert span_interval([0.4], 0.9) == (0, 0.0)
+    pa_file, pb_file = _polar_files(tmp_path)
+    pa, pb = pj.Polar.from_file(pa_file), pj.Polar.from_file(pb_file)
+    assert blend_polars(pa, pb, 0.0) is pa and blend_polars(pa, pb, 1.0) is pb
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="weight"):
+            blend_polars(pa, pb, bad)
