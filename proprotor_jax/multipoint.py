@@ -376,6 +376,10 @@ class MultipointProblem:
         """(n,) physical p: rpm [rev/min], collective [rad], chord_cp [m], twist_cp [rad]."""
         return self._lower + self._span * self.check_x(x)
 
+    def x_from_physical(self, p) -> np.ndarray:
+        """Scaled x of a physical vector p (the inverse of :meth:`physical_from_x`, no clipping)."""
+        return (np.asarray(p, dtype=np.float64) - self._lower) / self._span
+
     def control_point_groups(self):
         n = self.settings.rotor.num_control_points
         start = self.num_variables - 2 * n
