@@ -88,9 +88,9 @@ def run_point(prob, w, x0, folder: pathlib.Path):
 
 def table(records, baseline):
     lines = ["| w | FM hover | eta cruise | rpm hover | rpm cruise | collective hover [deg] | "
-             "collective cruise [deg] | OASPL cruise [dB] | OASPL hover [dB] | stationarity | "
-             "feasibility | iterations | result |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "collective cruise [deg] | OASPL cruise [dB] | OASPL hover [dB] | max alpha hover [deg] | "
+             "stationarity | feasibility | iterations | result |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = [("baseline", baseline)] + [(f"{r['w']:.2f}", r) for r in records]
     for label, r in rows:
         h, c = r["final"]["points"]["hover"], r["final"]["points"]["cruise"]
@@ -98,7 +98,7 @@ def table(records, baseline):
             f"{r['stationarity']:.1e}", f"{r['feasibility']:.1e}", str(r["iterations"]), r["result"])
         lines.append(f"| {label} | {h['figure_of_merit']:.4f} | {c['efficiency']:.4f} | {h['rpm']:.0f} | "
                      f"{c['rpm']:.0f} | {h['collective_deg']:.2f} | {c['collective_deg']:.2f} | "
-                     f"{c['oaspl']:.2f} | {h['oaspl']:.2f} | " + " | ".join(kkt) + " |")
+                     f"{c['oaspl']:.2f} | {h['oaspl']:.2f} | {h['max_alpha_deg']:.2f} | " + " | ".join(kkt) + " |")
     return "\n".join(lines) + "\n"
 
 

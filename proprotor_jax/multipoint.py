@@ -44,8 +44,12 @@ from .geometry import Design, rotor_from_design
 from .multipoint_config import MultipointSettings, read_multipoint_config
 from .performance import propulsive_efficiency
 
-#: outputs of every point, in the order of the output vector (then "oaspl" where limited)
+#: outputs of every point, in the order of the output vector (then "oaspl" and "alpha_max"
+#: where limited)
 POINT_OUTPUTS = ("thrust", "torque", "power", "efficiency", "figure_of_merit", "tip_mach")
+
+#: KS parameter [1/deg] of the stall-margin aggregate over stations (OperatingPoint.alpha_limit_deg)
+ALPHA_KS_RHO = 10.0
 
 
 def figure_of_merit(thrust, power, density, disk_area):
@@ -142,11 +146,15 @@ def point_oaspl(rotor, omega, sol, point):
 
 
 def point_primary(p, settings: MultipointSettings, index: int):
-    """(2,) thrust [N], torque [N m], or (3,) with the OASPL [dB] where the point limits it."""
+    """(2..4,) thrust [N], torque [N m], then the OASPL [dB] where the point limits it and the
+    KS max over stations of the angle of attack [deg] where it has an alpha limit."""
     rotor, omega, sol = point_solution(p, settings, index)
+    point = settings.points[index]
     out = [sol.thrust, sol.torque]
-    if settings.points[index].oaspl_constrained:
-        out.append(point_oaspl(rotor, omega, sol, settings.points[index]))
+    if point.oaspl_constrained:
+        out.append(point_oaspl(rotor, omega, sol, point))
+    if point.alpha_limit_deg is not None:
+        out.append(ks_max(jnp.rad2deg(sol.alpha), ALPHA_KS_RHO))
     return jnp.stack(out)
 
 
@@ -159,6 +167,8 @@ def output_names(settings: MultipointSettings) -> tuple:
         names += [f"{p.name}.{k}" for k in POINT_OUTPUTS]
         if p.oaspl_constrained:
             names.append(f"{p.name}.oaspl")
+        if p.alpha_limit_deg is not None:
+            names.append(f"{p.name}.alpha_max")
     interior = range(1, settings.num_stations - 1)
     return tuple(names + ["chord_curvature", "twist_curvature"] + [f"chord_d2[{i}]" for i in interior]
                  + [f"twist_d2[{i}]" for i in interior])
@@ -178,9 +188,10 @@ def derived_outputs(p, primary, settings: MultipointSettings):
                 figure_of_merit(thrust, power, point.density, area),
                 helical_tip_mach(omegas[i], point.v_inf, tip, point.speed_of_sound)]
         k += 2
-        if point.oaspl_constrained:
-            out.append(primary[k])
-            k += 1
+        for limited in (point.oaspl_constrained, point.alpha_limit_deg is not None):
+            if limited:
+                out.append(primary[k])
+                k += 1
     return jnp.concatenate([jnp.stack(out), concavity_outputs(chord_cp, twist_cp, settings)])
 
 
@@ -244,20 +255,20 @@ def _values_program(key: _Key):
 
 
 @functools.lru_cache(maxsize=16)
-def _reported_oaspl_program(key: _Key):
-    """jit(p -> (k,) OASPL [dB] per point, NaN where a point has no observers): forward only."""
+def _reported_program(key: _Key):
+    """jit(p -> (2, k)): per point the OASPL [dB] (NaN where a point has no observers) and the
+    largest section angle of attack [deg]; forward only, for the reports."""
     settings = key.settings
 
-    def levels(p):
-        out = []
+    def reported(p):
+        levels, alphas = [], []
         for i, point in enumerate(settings.points):
-            if point.observers is None:
-                out.append(jnp.full((), jnp.nan))
-            else:
-                out.append(point_oaspl(*point_solution(p, settings, i), point))
-        return jnp.stack(out)
+            rotor, omega, sol = point_solution(p, settings, i)
+            alphas.append(jnp.max(jnp.rad2deg(sol.alpha)))
+            levels.append(jnp.full((), jnp.nan) if point.observers is None else point_oaspl(rotor, omega, sol, point))
+        return jnp.stack([jnp.stack(levels), jnp.stack(alphas)])
 
-    return jax.jit(levels)
+    return jax.jit(reported)
 
 
 class MultipointProblem:
@@ -280,7 +291,7 @@ class MultipointProblem:
         self._span = self._upper - self._lower
         key = _Key(settings)
         self._jacobian, self._values = _jacobian_program(key), _values_program(key)
-        self._reported = _reported_oaspl_program(key)
+        self._reported = _reported_program(key)
         self._index = {name: i for i, name in enumerate(self.output_names)}
         self._x0 = self._scaled_start()
         self.num_evaluations = 0
@@ -338,6 +349,9 @@ class MultipointProblem:
                 kinds.append("ineq")
             if p.oaspl_constrained:
                 names.append(f"{p.name}.oaspl")
+                kinds.append("ineq")
+            if p.alpha_limit_deg is not None:
+                names.append(f"{p.name}.alpha_max")
                 kinds.append("ineq")
         if s.concavity and s.concavity_form == "ks":
             names += ["chord_concavity", "twist_concavity"]
@@ -435,6 +449,10 @@ class MultipointProblem:
                 i = idx[f"{p.name}.oaspl"]
                 g.append(values[i] - p.oaspl_limit_db)
                 dg.append(jac[i])
+            if p.alpha_limit_deg is not None:
+                i = idx[f"{p.name}.alpha_max"]
+                g.append(values[i] / p.alpha_limit_deg - 1.0)
+                dg.append(jac[i] / p.alpha_limit_deg)
         if s.concavity:
             rows = (["chord_curvature", "twist_curvature"] if s.concavity_form == "ks" else
                     [n for n in self.output_names if n.startswith(("chord_d2[", "twist_d2["))])
@@ -477,19 +495,21 @@ class MultipointProblem:
 
     def evaluate(self, x, with_oaspl: bool = True) -> dict:
         """Physical outputs at x: per point rpm, collective_deg, thrust [N], torque [N m],
-        power [W], efficiency, figure_of_merit, tip_mach and oaspl [dB] (None without
-        observers or with ``with_oaspl`` False); the blade's chord_cp [m] and twist_cp_deg;
+        power [W], efficiency, figure_of_merit, tip_mach, oaspl [dB] (None without
+        observers) and max_alpha_deg (largest section angle of attack; both None with
+        ``with_oaspl`` False, which skips their forward run); the blade's chord_cp [m] and twist_cp_deg;
         the objective and the constraints by name."""
         values, _ = self.outputs(x)
         f, g, _, _ = self._assemble(values, None)
         p = self.physical_from_x(x)
         omegas, collectives, chord_cp, twist_cp = (np.asarray(a) for a in split_physical(p, self.settings))
-        levels = np.asarray(self._reported(jnp.asarray(p))) if with_oaspl else None
+        levels, alphas = np.asarray(self._reported(jnp.asarray(p))) if with_oaspl else (None, None)
         points = {}
         for i, point in enumerate(self.settings.points):
             row = {k: float(values[self._index[f"{point.name}.{k}"]]) for k in POINT_OUTPUTS}
             row.update(rpm=float(omegas[i] * 30.0 / np.pi), collective_deg=float(np.rad2deg(collectives[i])),
-                       oaspl=None if levels is None or np.isnan(levels[i]) else float(levels[i]))
+                       oaspl=None if levels is None or np.isnan(levels[i]) else float(levels[i]),
+                       max_alpha_deg=None if alphas is None else float(alphas[i]))
             points[point.name] = row
         return {"objective": f, "constraints": dict(zip(self.constraint_names, g.tolist())),
                 "points": points, "chord_cp": chord_cp.tolist(), "twist_cp_deg": np.rad2deg(twist_cp).tolist()}

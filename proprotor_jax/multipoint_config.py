@@ -73,6 +73,10 @@ class OperatingPoint:
         thrust_N: required thrust [N] > 0, or "baseline": the baseline blade's thrust at
             initial_rpm and zero collective, as the same model predicts it.
         tip_mach_limit: None or the limit of the helical tip Mach sqrt((Omega R)^2 + V^2) / c0.
+        alpha_limit_deg: None or a stall margin: the KS max over stations of the section angle
+            of attack [deg] (rho = 10 / deg, at most ln(n) / 10 deg above the true max) must
+            stay below it. Why: near stall the BEMT residual of a station can have several
+            roots, and the solver's bracket switching between them makes the loads jump.
         observers: None or ((x, y, z), ...) [m], rotor frame at t = 0: the tonal OASPL
             (compact F1A of the BEMT loads; KS max over observers with noise_ks_rho [1/dB]) is
             reported, and limited when oaspl_limit_db is set.
@@ -95,6 +99,7 @@ class OperatingPoint:
     collective_bounds_deg: tuple | None = None
     initial_collective_deg: float = 0.0
     tip_mach_limit: float | None = None
+    alpha_limit_deg: float | None = None
     observers: tuple | None = None
     observer_moves_with_rotor: bool = True
     oaspl_limit_db: float | None = None
@@ -103,7 +108,7 @@ class OperatingPoint:
 
     KEYS = ("name", "v_inf", "density", "speed_of_sound", "viscosity", "rpm_bounds", "initial_rpm",
             "collective_bounds_deg", "initial_collective_deg", "thrust_kind", "thrust_N",
-            "tip_mach_limit", "observers", "observer_moves_with_rotor", "oaspl_limit_db",
+            "tip_mach_limit", "alpha_limit_deg", "observers", "observer_moves_with_rotor", "oaspl_limit_db",
             "noise_ks_rho", "description")
     REQUIRED = ("name", "v_inf", "rpm_bounds", "initial_rpm", "thrust_kind", "thrust_N")
 
@@ -134,6 +139,8 @@ class OperatingPoint:
             raise ValueError(f"thrust_N must be a thrust > 0 [N] or \"baseline\", got {self.thrust_N!r}")
         if self.tip_mach_limit is not None and not (_is_number(self.tip_mach_limit) and 0 < self.tip_mach_limit < 1):
             raise ValueError(f"tip_mach_limit must be a number in (0, 1), got {self.tip_mach_limit!r}")
+        if self.alpha_limit_deg is not None and not (_is_number(self.alpha_limit_deg) and 0 < self.alpha_limit_deg < 90):
+            raise ValueError(f"alpha_limit_deg must be a number in (0, 90) [deg], got {self.alpha_limit_deg!r}")
         if not isinstance(self.observer_moves_with_rotor, bool):
             raise ValueError(f"observer_moves_with_rotor must be true or false, "  # noqa: TRY004
                              f"got {self.observer_moves_with_rotor!r}")
@@ -162,7 +169,7 @@ class OperatingPoint:
         """What the traced function reads of this point (see the module docstring)."""
         return (self.v_inf, self.density, self.speed_of_sound, self.viscosity, self.observers,
                 self.observer_moves_with_rotor, self.noise_ks_rho, self.has_collective,
-                self.oaspl_constrained)
+                self.oaspl_constrained, self.alpha_limit_deg is not None)
 
     def check_observers_outside_disk(self, tip_radius: float) -> None:
         """ValueError naming ``observers`` when one lies inside the rotor disk (within
@@ -345,7 +352,7 @@ SECTION_KEYS = {
 POINT_TYPES = {"name": str, "v_inf": float, "density": float, "speed_of_sound": float,
                "viscosity": float, "rpm_bounds": list, "initial_rpm": float,
                "collective_bounds_deg": list, "initial_collective_deg": float, "thrust_kind": str,
-               "thrust_N": (float, str), "tip_mach_limit": float, "observers": list,
+               "thrust_N": (float, str), "tip_mach_limit": float, "alpha_limit_deg": float, "observers": list,
                "observer_moves_with_rotor": bool, "oaspl_limit_db": float, "noise_ks_rho": float,
                "description": str}
 TERM_TYPES = {"kind": str, "point": str, "weight": float, "reference": float}

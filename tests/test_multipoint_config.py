@@ -57,6 +57,7 @@ BAD = [
      "operating_point[0].observers[0] = [0.0, 0.2, 0.1] lies inside the rotor disk"),
     ("initial_collective_deg = 0.0", "initial_collective_deg = 30.0", "operating_point[0].initial_collective_deg"),
     ("tip_mach_limit = 0.6", "tip_mach_limit = 1.5", "operating_point[0].tip_mach_limit"),
+    ("alpha_limit_deg = 10.0", "alpha_limit_deg = -1.0", "operating_point[0].alpha_limit_deg"),
     ("[corrections]", "[correction]", "unknown sections ['correction']"),
     ("num_stations = 20", "num_stations = 20\nnum_station = 3", "design: unknown keys ['num_station']"),
     ("num_stations = 20", "num_stations = 20.5", "design.num_stations must be a int"),

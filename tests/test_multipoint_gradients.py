@@ -1,7 +1,8 @@
 """Exact gradients of the multi-point BEMT problem (proprotor_jax.multipoint) vs central finite
 differences with a step-size study (steps 1e-2 .. 1e-7, float64), on a coarse blade (10
 stations): every output row (per point thrust, torque, power, efficiency, figure of merit,
-helical tip Mach, the differentiated OASPL, the curvature measures) along each point's rpm, the
+helical tip Mach, the differentiated OASPL, the stall-margin KS of alpha, the curvature
+measures) along each point's rpm, the
 hover collective and a blade direction; and the assembled objective and constraints along a
 mixed direction. A hover point (v_inf = 0, with collective, OASPL at one observer) and a
 cruise point (two observers: KS max). Budget: ~2 min (two compilations)."""
@@ -23,7 +24,7 @@ MIC = (4.3456, 2.2735, 2.7095)
 def coarse_settings():
     hover = OperatingPoint(name="hover", v_inf=0.0, rpm_bounds=(3000.0, 9000.0), initial_rpm=5200.0,
                            collective_bounds_deg=(-20.0, 20.0), initial_collective_deg=-3.0,
-                           thrust_kind="at_least", thrust_N=120.0, tip_mach_limit=0.6,
+                           thrust_kind="at_least", thrust_N=120.0, tip_mach_limit=0.6, alpha_limit_deg=10.0,
                            observers=(MIC,), oaspl_limit_db=80.0)
     cruise = OperatingPoint(name="cruise", v_inf=37.43234, rpm_bounds=(3000.0, 9000.0), initial_rpm=7000.0,
                             thrust_kind="equal", thrust_N="baseline", tip_mach_limit=0.7,
@@ -87,7 +88,7 @@ def test_output_rows_against_central_differences(problem):
             worst = max(worst, min(e for _, e in errs))
     print(f"worst best-step relative error over all output rows: {worst:.2e}")
     for name in ("hover.figure_of_merit", "hover.power", "cruise.efficiency", "hover.tip_mach",
-                 "hover.thrust", "cruise.thrust", "hover.oaspl", "cruise.oaspl"):
+                 "hover.thrust", "cruise.thrust", "hover.oaspl", "cruise.oaspl", "hover.alpha_max"):
         assert np.any(jac[names.index(name)] != 0.0), name  # each was exercised above
 
 
@@ -95,7 +96,8 @@ def test_objective_and_constraints_against_central_differences(problem):
     prob = problem
     x = start(prob)
     f, g, df, dg = prob.objective_and_constraints(x)
-    assert set(prob.constraint_names) == {"hover.thrust", "hover.tip_mach", "hover.oaspl", "cruise.thrust",
+    assert set(prob.constraint_names) == {"hover.thrust", "hover.tip_mach", "hover.oaspl", "hover.alpha_max",
+                                          "cruise.thrust",
                                           "cruise.tip_mach", "cruise.oaspl", "chord_concavity", "twist_concavity"}
     d = np.random.default_rng(7).uniform(-1.0, 1.0, x.size) * 0.05
 

@@ -1,0 +1,87 @@
+"""Hover figure of merit of the multi-point problem's BEMT path, against references that are
+not this code's output: momentum theory (an ideal, drag-free, loss-free rotor with uniform
+inflow over its annulus has FM = sqrt(1 - (R_hub/R)^2) on the full disk area), the closed-form
+blade element momentum inflow of a linear-lift rotor in hover (Leishman, Principles of
+Helicopter Aerodynamics, 2nd ed., eq. 3.131: lambda(r) = sigma a / 16 (sqrt(1 + 32 theta r /
+(sigma a)) - 1)), and the bound FM < 1 (with tip loss and drag, below the ideal) over the
+study's operating range. Budget: ~30 s."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import proprotor_jax as pj
+from proprotor_jax.multipoint import figure_of_merit, helical_tip_mach
+
+R, R_HUB, B, RHO = 0.3048, 0.06096, 3, 1.225
+CHORD = 0.0381
+
+
+def thin_airfoil_rotor(twist, num_stations=60):
+    """Constant-chord blade, stations at segment midpoints, lift 2 pi sin(a) cos(a), no drag."""
+    edges = np.linspace(R_HUB, R, num_stations + 1)
+    r = 0.5 * (edges[1:] + edges[:-1])
+    a = np.linspace(-np.pi, np.pi, 721)
+    polar = pj.Polar(alpha=a, cl=2 * np.pi * np.sin(a) * np.cos(a), cd=np.zeros_like(a))
+    return pj.Rotor(radii=r, chord=np.full(num_stations, CHORD), twist=twist(r / R), hub_radius=R_HUB,
+                    tip_radius=R, num_blades=B, polar=polar)
+
+
+def test_ideal_twist_rotor_reaches_momentum_theory_figure_of_merit():
+    """theta = theta_tip R / r gives uniform inflow; no drag, no tip loss: the only losses are
+    swirl and the non-uniform edge of the discretization, each well below 1 %."""
+    rotor = thin_airfoil_rotor(lambda x: np.deg2rad(4.0) / x)
+    sol = pj.bemt.solve(rotor, v_inf=0.0, omega=500.0, tip_loss=False, iterations=100)
+    assert bool(np.all(sol.converged))
+    fm = float(figure_of_merit(sol.thrust, sol.power, RHO, np.pi * R**2))
+    ideal = np.sqrt(1.0 - (R_HUB / R) ** 2)
+    x = np.asarray(rotor.radii) / R
+    lam = x * np.tan(np.asarray(sol.phi))  # inflow ratio u / (Omega R)
+    print(f"ideal-twist rotor: FM {fm:.5f}, momentum theory {ideal:.5f}; inflow spread "
+          f"{lam.min():.5f}..{lam.max():.5f}")
+    assert fm == pytest.approx(ideal, rel=1e-2)
+    assert fm < ideal  # swirl costs power
+    assert lam.max() / lam.min() - 1 < 0.03  # uniform inflow
+
+
+@pytest.mark.parametrize("theta_of_x", [lambda x: np.deg2rad(4.0) / x, lambda x: np.deg2rad(12.0 - 6.0 * x)],
+                         ids=["ideal twist", "linear twist"])
+def test_bemt_hover_inflow_matches_closed_form(theta_of_x):
+    rotor = thin_airfoil_rotor(theta_of_x)
+    sol = pj.bemt.solve(rotor, v_inf=0.0, omega=500.0, tip_loss=False, iterations=100)
+    x = np.asarray(rotor.radii) / R
+    sigma = B * CHORD / (np.pi * R)
+    a = 2 * np.pi
+    closed = sigma * a / 16 * (np.sqrt(1 + 32 * theta_of_x(x) * x / (sigma * a)) - 1)
+    lam = x * np.tan(np.asarray(sol.phi))
+    err = np.max(np.abs(lam / closed - 1))
+    print(f"hover inflow vs closed-form BEM: max relative difference {err:.2e}")
+    assert err < 0.02  # the closed form's small-angle and no-swirl approximations
+
+
+def test_study_blade_figure_of_merit_below_one_and_below_ideal():
+    """The study's baseline blade (NACA 0012 polar, Prandtl tip and hub loss) over rpm and
+    collective in hover at tip Mach <= 0.6: 0 < FM < sqrt(1 - (R_hub/R)^2) < 1."""
+    base = pj.rotor_from_design(pj.baseline_design())
+    ideal = np.sqrt(1.0 - (R_HUB / R) ** 2)
+    fms = []
+    for rpm in (3500.0, 5000.0, 6390.0):
+        omega = rpm * np.pi / 30
+        assert float(helical_tip_mach(omega, 0.0, R, 340.294)) <= 0.6
+        for collective_deg in (-10.0, -5.0, 0.0, 3.0):
+            sol = pj.bemt.solve(base, v_inf=0.0, omega=omega, pitch=np.deg2rad(collective_deg), iterations=40)
+            fms.append(float(figure_of_merit(sol.thrust, sol.power, RHO, np.pi * R**2)))
+    print(f"baseline blade hover FM over the grid: {min(fms):.4f}..{max(fms):.4f}")
+    assert all(0.0 < fm < ideal for fm in fms)
+
+
+def test_figure_of_merit_and_tip_mach_formulas():
+    """FM = T^1.5 / (sqrt(2 rho A) P) at a hand-computed point, 0 for no thrust; helical tip
+    Mach of the study's cruise (Omega R = 223.4 m/s, V = 37.43 m/s: 0.666)."""
+    t, p, area = 100.0, 2000.0, np.pi * R**2
+    assert float(figure_of_merit(t, p, RHO, area)) == pytest.approx(1000.0 / (np.sqrt(2 * RHO * area) * 2000.0))
+    assert float(figure_of_merit(-1.0, p, RHO, area)) == 0.0
+    assert float(helical_tip_mach(733.038, 37.43234, R, 340.294)) == pytest.approx(
+        np.hypot(733.038 * R, 37.43234) / 340.294)
+    assert float(helical_tip_mach(733.038, 37.43234, R, 340.294)) == pytest.approx(0.6657, abs=1e-4)
