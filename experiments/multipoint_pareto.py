@@ -12,7 +12,8 @@ change nothing compiled, so the whole sweep compiles once. Each point warm-start
 previous one's optimum (continuation in w, from the largest w down) and writes its history as it goes.
 
 Writes experiments/results/multipoint_bemt/: w_<w>/history.jsonl and w_<w>/result.json per
-point, baseline.json (the baseline blade in hover at the hover thrust), table.md, pareto.png
+point (a point whose first run stalled is rerun from the nearest converged optimum; its first
+attempt is kept as *_first_attempt.*), baseline.json (the baseline blade in hover at the hover thrust), table.md, pareto.png
 and blades.png. Run:  python experiments/multipoint_pareto.py [--weights 1 0.9 ...]
 """
 
@@ -39,7 +40,7 @@ CONFIG = HERE / "multipoint" / "hover_cruise.toml"
 OUT = HERE / "results" / "multipoint_bemt"
 # the end weights 1 and 0 are left out: there one point's variables carry no objective (its rpm
 # and collective are then not determined beyond its thrust), a weakly dominated design
-WEIGHTS = (0.95, 0.9, 0.75, 0.6, 0.5, 0.4, 0.25, 0.1, 0.05)
+WEIGHTS = (0.95, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.15, 0.1, 0.05)
 STATIONARITY_TOL, FEASIBILITY_TOL, RESTARTS = 1e-6, 1e-8, 10
 
 
@@ -62,7 +63,23 @@ def baseline_hover(prob):
     return prob.evaluate(x), mid
 
 
-def run_point(prob, w, x0, folder: pathlib.Path):
+def pchip_kinks(values, tol=1e-4):
+    """Where PCHIP (three-point end slopes with the usual limiters, equally spaced control
+    points) is not differentiable at control points ``values``: an end slope limited to 0 or
+    to 3 x its secant, or a zero secant (tied neighbours). A list of strings."""
+    d = np.diff(np.asarray(values, float))
+    scale = max(np.max(np.abs(d)), 1e-300)
+    kinks = [f"tied points {j}-{j + 1}" for j in range(len(d)) if abs(d[j]) <= tol * scale]
+    for end, (d0, d1) in (("hub", (d[0], d[1])), ("tip", (d[-1], d[-2]))):
+        slope = (3 * d0 - d1) / 2
+        if abs(slope) <= tol * scale:
+            kinks.append(f"{end} end slope at its limiter 0")
+        elif abs(abs(slope) - 3 * abs(d0)) <= tol * scale:
+            kinks.append(f"{end} end slope at its limiter 3 x secant")
+    return kinks
+
+
+def run_point(prob, w, x0, folder: pathlib.Path, start="baseline"):
     folder.mkdir(parents=True, exist_ok=True)
     history = folder / "history.jsonl"
     if history.exists():
@@ -70,7 +87,7 @@ def run_point(prob, w, x0, folder: pathlib.Path):
     res = pj.optimize(prob, pj.SLSQP(maxiter=300, stationarity_tol=STATIONARITY_TOL,
                                      feasibility_tol=FEASIBILITY_TOL, restarts=RESTARTS), x0=x0, history_path=history)
     e = prob.evaluate(res.x)
-    record = {"config": str(CONFIG.relative_to(HERE.parent)), "w": w,
+    record = {"config": str(CONFIG.relative_to(HERE.parent)), "w": w, "start": start,
               "objective_terms": [dict(kind=t.kind, point=t.point, weight=t.weight, reference=t.reference)
                                   for t in prob.settings.objective.terms],
               "success": bool(res.success), "result": res.result, "message": res.message,
@@ -81,7 +98,8 @@ def run_point(prob, w, x0, folder: pathlib.Path):
               "active_constraints": res.active_constraints, "active_bounds": res.kkt["active_bounds"],
               "thrust_required_N": prob.thrust_required, "x": np.asarray(res.x).tolist(),
               "variables": list(prob.variable_names), "final": e,
-              "blade": {k: v.tolist() for k, v in prob.blade_distributions(res.x).items()}}
+              "blade": {k: v.tolist() for k, v in prob.blade_distributions(res.x).items()},
+              "pchip_kinks": {"chord": pchip_kinks(e["chord_cp"]), "twist": pchip_kinks(e["twist_cp_deg"])}}
     (folder / "result.json").write_text(json.dumps(record, indent=1))
     return res, record
 
@@ -89,13 +107,14 @@ def run_point(prob, w, x0, folder: pathlib.Path):
 def table(records, baseline):
     lines = ["| w | FM hover | eta cruise | rpm hover | rpm cruise | collective hover [deg] | "
              "collective cruise [deg] | OASPL cruise [dB] | OASPL hover [dB] | max alpha hover [deg] | "
-             "stationarity | feasibility | iterations | result |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "stationarity | feasibility | iterations | result | PCHIP kinks (chord) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = [("baseline", baseline)] + [(f"{r['w']:.2f}", r) for r in records]
     for label, r in rows:
         h, c = r["final"]["points"]["hover"], r["final"]["points"]["cruise"]
-        kkt = ("-", "-", "-", "-") if label == "baseline" else (
-            f"{r['stationarity']:.1e}", f"{r['feasibility']:.1e}", str(r["iterations"]), r["result"])
+        kkt = ("-", "-", "-", "-", "-") if label == "baseline" else (
+            f"{r['stationarity']:.1e}", f"{r['feasibility']:.1e}", str(r["iterations"]), r["result"],
+            "; ".join(r["pchip_kinks"]["chord"] + [f"twist {k}" for k in r["pchip_kinks"]["twist"]]) or "none")
         lines.append(f"| {label} | {h['figure_of_merit']:.4f} | {c['efficiency']:.4f} | {h['rpm']:.0f} | "
                      f"{c['rpm']:.0f} | {h['collective_deg']:.2f} | {c['collective_deg']:.2f} | "
                      f"{c['oaspl']:.2f} | {h['oaspl']:.2f} | {h['max_alpha_deg']:.2f} | " + " | ".join(kkt) + " |")
@@ -143,6 +162,36 @@ def plots(records, baseline):
     fig.savefig(OUT / "blades.png", dpi=130)
 
 
+def check_case1(settings, records):
+    """w = 0 leaves cruise alone in the objective: its optimum must be case 1's (the same
+    BEMT, blade parameterization, bounds and thrust), an independent check of the problem.
+    Run from the smallest-w converged optimum; writes case1_check.json."""
+    converged = [r for r in records if r["result"] == "converged"]
+    if not converged:
+        return
+    start = min(converged, key=lambda r: r["w"])
+    prob = problem_for_weight(settings, 0.0)
+    res = pj.optimize(prob, pj.SLSQP(maxiter=300, stationarity_tol=STATIONARITY_TOL,
+                                     feasibility_tol=FEASIBILITY_TOL, restarts=RESTARTS),
+                      x0=np.asarray(start["x"]), progress=False)
+    cruise = prob.evaluate(res.x)["points"]["cruise"]
+    case1 = json.loads((HERE / "results" / "case1" / "result.json").read_text())["final"]
+    check = {"w": 0.0, "result": res.result, "stationarity": res.kkt["stationarity"],
+             "feasibility": res.kkt["feasibility"], "cruise_efficiency": cruise["efficiency"],
+             "cruise_rpm": cruise["rpm"], "case1_efficiency": case1["efficiency"], "case1_rpm": case1["rpm"]}
+    (OUT / "case1_check.json").write_text(json.dumps(check, indent=1))
+    print(f"w=0 (cruise only): eta {cruise['efficiency']:.10f} at {cruise['rpm']:.2f} rpm ({res.result}); "
+          f"case 1: {case1['efficiency']:.10f} at {case1['rpm']:.2f} rpm", flush=True)
+
+
+def report(rec):
+    p = rec["final"]["points"]
+    print(f"w={rec['w']:.2f}: {rec['result']}, FM {p['hover']['figure_of_merit']:.4f}, eta "
+          f"{p['cruise']['efficiency']:.4f}, rpm {p['hover']['rpm']:.0f}/{p['cruise']['rpm']:.0f}, "
+          f"collective {p['hover']['collective_deg']:.2f} deg, stat {rec['stationarity']:.1e}, "
+          f"feas {rec['feasibility']:.1e}, {rec['iterations']} it, {rec['wall_time_s']:.1f} s", flush=True)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--weights", type=float, nargs="+", default=list(WEIGHTS))
@@ -161,19 +210,32 @@ def main(argv=None):
     h = base_eval["points"]["hover"]
     print(f"baseline: hover FM {h['figure_of_merit']:.4f} at {h['thrust']:.2f} N, {base_rpm:.1f} rpm; "
           f"cruise eta {base_eval['points']['cruise']['efficiency']:.4f}", flush=True)
-    records, x0 = [], None
+    records, x0, start = [], None, "baseline"
     for w in args.weights:
         prob = problem_for_weight(settings, w)
-        res, rec = run_point(prob, w, x0, OUT / f"w_{w:.2f}")
+        res, rec = run_point(prob, w, x0, OUT / f"w_{w:.2f}", start)
         records.append(rec)
-        p = rec["final"]["points"]
-        print(f"w={w:.2f}: {res.result}, FM {p['hover']['figure_of_merit']:.4f}, eta "
-              f"{p['cruise']['efficiency']:.4f}, rpm {p['hover']['rpm']:.0f}/{p['cruise']['rpm']:.0f}, "
-              f"collective {p['hover']['collective_deg']:.2f} deg, stat {rec['stationarity']:.1e}, "
-              f"feas {rec['feasibility']:.1e}, {rec['iterations']} it, {rec['wall_time_s']:.1f} s", flush=True)
-        x0 = res.x if res.result == "converged" else x0
+        report(rec)
+        if res.result == "converged":
+            x0, start = res.x, f"the w = {w:.2f} optimum"
+    # a point that stalled (SLSQP crawling along a chord plateau on its bound) is run again
+    # from the optimum of the nearest converged weight; the rerun replaces it
+    for k, rec in enumerate(records):
+        converged = [r for r in records if r["result"] == "converged"]
+        if rec["result"] == "converged" or not converged:
+            continue
+        near = min(converged, key=lambda r: abs(r["w"] - rec["w"]))
+        print(f"w={rec['w']:.2f} stalled: rerun from the w = {near['w']:.2f} optimum", flush=True)
+        folder = OUT / f"w_{rec['w']:.2f}"
+        for name in ("history.jsonl", "result.json"):  # the stalled attempt is kept beside the rerun
+            (folder / name).replace(folder / name.replace(".", "_first_attempt."))
+        prob = problem_for_weight(settings, rec["w"])
+        _, records[k] = run_point(prob, rec["w"], np.asarray(near["x"]), folder,
+                                  f"the w = {near['w']:.2f} optimum (rerun after a stall from {rec['start']})")
+        report(records[k])
     (OUT / "table.md").write_text(table(records, baseline))
     plots(records, baseline)
+    check_case1(settings, records)
     return 0 if all(r["result"] == "converged" for r in records) else 1
 
 

@@ -58,6 +58,14 @@ def __getattr__(name):
         from .problem import DesignProblem
 
         return DesignProblem
+    if name == "MultipointProblem":
+        from .multipoint import MultipointProblem
+
+        return MultipointProblem
+    if name in ("MultipointSettings", "read_multipoint_config"):
+        from . import multipoint_config
+
+        return getattr(multipoint_config, name)
     if name in ("CaseSettings", "RotorConfig"):
         from . import settings
 
