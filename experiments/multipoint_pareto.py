@@ -20,6 +20,7 @@ and blades.png. Run:  python experiments/multipoint_pareto.py [--weights 1 0.9 .
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import pathlib
 import sys
@@ -106,7 +107,7 @@ def run_point(prob, w, x0, folder: pathlib.Path, start="baseline"):
 
 def table(records, baseline):
     lines = ["| w | FM hover | eta cruise | rpm hover | rpm cruise | collective hover [deg] | "
-             "collective cruise [deg] | OASPL cruise [dB] | OASPL hover [dB] | max alpha hover [deg] | "
+             "collective cruise [deg] | OASPL cruise [dB] | OASPL hover [dB] | max abs alpha hover [deg] | "
              "stationarity | feasibility | iterations | result | PCHIP kinks (chord) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = [("baseline", baseline)] + [(f"{r['w']:.2f}", r) for r in records]
@@ -117,7 +118,7 @@ def table(records, baseline):
             "; ".join(r["pchip_kinks"]["chord"] + [f"twist {k}" for k in r["pchip_kinks"]["twist"]]) or "none")
         lines.append(f"| {label} | {h['figure_of_merit']:.4f} | {c['efficiency']:.4f} | {h['rpm']:.0f} | "
                      f"{c['rpm']:.0f} | {h['collective_deg']:.2f} | {c['collective_deg']:.2f} | "
-                     f"{c['oaspl']:.2f} | {h['oaspl']:.2f} | {h['max_alpha_deg']:.2f} | " + " | ".join(kkt) + " |")
+                     f"{c['oaspl']:.2f} | {h['oaspl']:.2f} | {h['max_abs_alpha_deg']:.2f} | " + " | ".join(kkt) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -127,12 +128,16 @@ def plots(records, baseline):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fm = [r["final"]["points"]["hover"]["figure_of_merit"] for r in records]
-    eta = [r["final"]["points"]["cruise"]["efficiency"] for r in records]
+    fm = np.array([r["final"]["points"]["hover"]["figure_of_merit"] for r in records])
+    eta = np.array([r["final"]["points"]["cruise"]["efficiency"] for r in records])
+    ok = np.array([r["result"] == "converged" for r in records])
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
-    ax.plot(eta, fm, "o-", label="optimized (BEMT)")
-    for r, a, b in zip(records, eta, fm):
-        ax.annotate(f"w={r['w']:.2f}", (a, b), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.plot(eta, fm, "-", color="C0", alpha=0.5)
+    ax.plot(eta[ok], fm[ok], "o", color="C0", label="optimized, converged (KKT)")
+    ax.plot(eta[~ok], fm[~ok], "o", mfc="none", color="C3", label="stalled at a PCHIP kink")
+    for k, (r, a, b) in enumerate(zip(records, eta, fm)):
+        if k % 2 == 0 or not ok[k]:
+            ax.annotate(f"w={r['w']:.2f}", (a, b), textcoords="offset points", xytext=(-8, -12), fontsize=7)
     bh, bc = baseline["final"]["points"]["hover"], baseline["final"]["points"]["cruise"]
     ax.plot([bc["efficiency"]], [bh["figure_of_merit"]], "s", color="gray", label="baseline blade")
     ax.set_xlabel("cruise propulsive efficiency (37.43 m/s, 79.69 N)")
@@ -163,14 +168,17 @@ def plots(records, baseline):
 
 
 def check_case1(settings, records):
-    """w = 0 leaves cruise alone in the objective: its optimum must be case 1's (the same
-    BEMT, blade parameterization, bounds and thrust), an independent check of the problem.
-    Run from the smallest-w converged optimum; writes case1_check.json."""
+    """w = 0 leaves cruise alone in the objective; without the hover stall margin (which
+    also binds the shared blade) its optimum must be case 1's (the same BEMT, blade
+    parameterization, bounds and thrust): a check of the problem against an independent,
+    committed result. Run from the smallest-w converged optimum; writes case1_check.json."""
     converged = [r for r in records if r["result"] == "converged"]
     if not converged:
         return
     start = min(converged, key=lambda r: r["w"])
-    prob = problem_for_weight(settings, 0.0)
+    hover = dataclasses.replace(settings.point("hover"), alpha_limit_deg=None)
+    free = settings.replace(points=tuple(hover if p.name == "hover" else p for p in settings.points))
+    prob = problem_for_weight(free, 0.0)
     res = pj.optimize(prob, pj.SLSQP(maxiter=300, stationarity_tol=STATIONARITY_TOL,
                                      feasibility_tol=FEASIBILITY_TOL, restarts=RESTARTS),
                       x0=np.asarray(start["x"]), progress=False)
@@ -195,7 +203,14 @@ def report(rec):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--weights", type=float, nargs="+", default=list(WEIGHTS))
+    parser.add_argument("--replot", action="store_true", help="only redo table.md and the figures from the files")
     args = parser.parse_args(argv)
+    if args.replot:
+        records = [json.loads((OUT / f"w_{w:.2f}" / "result.json").read_text()) for w in args.weights]
+        baseline = json.loads((OUT / "baseline.json").read_text())
+        (OUT / "table.md").write_text(table(records, baseline))
+        plots(records, baseline)
+        return 0
     OUT.mkdir(parents=True, exist_ok=True)
     settings = read_multipoint_config(CONFIG)
     t0 = time.perf_counter()

@@ -119,6 +119,19 @@ def blade(chord_cp, twist_cp, settings: MultipointSettings):
                              hub_radius=r.hub_radius, tip_radius=r.tip_radius, num_blades=r.num_blades)
 
 
+def baseline_physical(settings: MultipointSettings, rpms=None, collectives_rad=None) -> np.ndarray:
+    """(n,) physical p of the rotor's baseline blade at the points' initial rpm and collective
+    (or the given ``rpms`` [rev/min] and ``collectives_rad`` [rad], one per point; a point
+    without a collective variable skips its entry)."""
+    base = settings.rotor.baseline_design(1000.0)  # rpm unused: the blade only
+    p = []
+    for i, point in enumerate(settings.points):
+        p.append(point.initial_rpm if rpms is None else rpms[i])
+        if point.has_collective:
+            p.append(np.deg2rad(point.initial_collective_deg) if collectives_rad is None else collectives_rad[i])
+    return np.concatenate([p, np.asarray(base.chord_cp), np.asarray(base.twist_cp)])
+
+
 def point_air(point) -> Atmosphere:
     return Atmosphere(point.density, point.speed_of_sound, point.viscosity)
 
@@ -147,14 +160,18 @@ def point_oaspl(rotor, omega, sol, point):
 
 def point_primary(p, settings: MultipointSettings, index: int):
     """(2..4,) thrust [N], torque [N m], then the OASPL [dB] where the point limits it and the
-    KS max over stations of the angle of attack [deg] where it has an alpha limit."""
+    KS max over stations of |alpha| [deg] (of alpha and -alpha) where it has an alpha limit.
+    Both signs: a hover station at negative local pitch can take the BEMT's reversed-flow root
+    (phi near 180 deg, alpha near -180 deg: thrust at almost no torque, a figure of merit far
+    above 1), which an upper limit alone would let the optimizer exploit."""
     rotor, omega, sol = point_solution(p, settings, index)
     point = settings.points[index]
     out = [sol.thrust, sol.torque]
     if point.oaspl_constrained:
         out.append(point_oaspl(rotor, omega, sol, point))
     if point.alpha_limit_deg is not None:
-        out.append(ks_max(jnp.rad2deg(sol.alpha), ALPHA_KS_RHO))
+        alpha = jnp.rad2deg(sol.alpha)
+        out.append(ks_max(jnp.concatenate([alpha, -alpha]), ALPHA_KS_RHO))
     return jnp.stack(out)
 
 
@@ -257,14 +274,14 @@ def _values_program(key: _Key):
 @functools.lru_cache(maxsize=16)
 def _reported_program(key: _Key):
     """jit(p -> (2, k)): per point the OASPL [dB] (NaN where a point has no observers) and the
-    largest section angle of attack [deg]; forward only, for the reports."""
+    largest |section angle of attack| [deg]; forward only, for the reports."""
     settings = key.settings
 
     def reported(p):
         levels, alphas = [], []
         for i, point in enumerate(settings.points):
             rotor, omega, sol = point_solution(p, settings, i)
-            alphas.append(jnp.max(jnp.rad2deg(sol.alpha)))
+            alphas.append(jnp.max(jnp.abs(jnp.rad2deg(sol.alpha))))
             levels.append(jnp.full((), jnp.nan) if point.observers is None else point_oaspl(rotor, omega, sol, point))
         return jnp.stack([jnp.stack(levels), jnp.stack(alphas)])
 
@@ -307,17 +324,8 @@ class MultipointProblem:
 
     # ---- construction helpers --------------------------------------------------------------
     def baseline_physical(self, rpms=None, collectives_rad=None) -> np.ndarray:
-        """(n,) physical p of the rotor's baseline blade at the points' initial rpm and
-        collective [rad] (or the given ones)."""
-        s = self.settings
-        base = s.rotor.baseline_design(1000.0)
-        p = []
-        for i, point in enumerate(s.points):
-            p.append(point.initial_rpm if rpms is None else rpms[i])
-            if point.has_collective:
-                p.append(np.deg2rad(point.initial_collective_deg) if collectives_rad is None
-                         else collectives_rad[i])
-        return np.concatenate([p, np.asarray(base.chord_cp), np.asarray(base.twist_cp)])
+        """:func:`baseline_physical` of this problem's settings."""
+        return baseline_physical(self.settings, rpms, collectives_rad)
 
     def _scaled_start(self) -> np.ndarray:
         x = (self.baseline_physical() - self._lower) / self._span
@@ -496,7 +504,7 @@ class MultipointProblem:
     def evaluate(self, x, with_oaspl: bool = True) -> dict:
         """Physical outputs at x: per point rpm, collective_deg, thrust [N], torque [N m],
         power [W], efficiency, figure_of_merit, tip_mach, oaspl [dB] (None without
-        observers) and max_alpha_deg (largest section angle of attack; both None with
+        observers) and max_abs_alpha_deg (largest |section angle of attack|; both None with
         ``with_oaspl`` False, which skips their forward run); the blade's chord_cp [m] and twist_cp_deg;
         the objective and the constraints by name."""
         values, _ = self.outputs(x)
@@ -509,7 +517,7 @@ class MultipointProblem:
             row = {k: float(values[self._index[f"{point.name}.{k}"]]) for k in POINT_OUTPUTS}
             row.update(rpm=float(omegas[i] * 30.0 / np.pi), collective_deg=float(np.rad2deg(collectives[i])),
                        oaspl=None if levels is None or np.isnan(levels[i]) else float(levels[i]),
-                       max_alpha_deg=None if alphas is None else float(alphas[i]))
+                       max_abs_alpha_deg=None if alphas is None else float(alphas[i]))
             points[point.name] = row
         return {"objective": f, "constraints": dict(zip(self.constraint_names, g.tolist())),
                 "points": points, "chord_cp": chord_cp.tolist(), "twist_cp_deg": np.rad2deg(twist_cp).tolist()}
@@ -522,5 +530,5 @@ class MultipointProblem:
                 "twist_deg": np.rad2deg(np.asarray(rotor.twist))}
 
 
-__all__ = ["MultipointProblem", "figure_of_merit", "helical_tip_mach", "output_names", "variable_names",
+__all__ = ["MultipointProblem", "baseline_physical", "figure_of_merit", "helical_tip_mach", "output_names", "variable_names",
            "physical_bounds"]

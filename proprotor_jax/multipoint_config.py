@@ -73,9 +73,9 @@ class OperatingPoint:
         thrust_N: required thrust [N] > 0, or "baseline": the baseline blade's thrust at
             initial_rpm and zero collective, as the same model predicts it.
         tip_mach_limit: None or the limit of the helical tip Mach sqrt((Omega R)^2 + V^2) / c0.
-        alpha_limit_deg: None or a stall margin: the KS max over stations of the section angle
-            of attack [deg] (rho = 10 / deg, at most ln(n) / 10 deg above the true max) must
-            stay below it. Why: near stall the BEMT residual of a station can have several
+        alpha_limit_deg: None or a stall margin: the KS max over stations of |section angle
+            of attack| [deg] (rho = 10 / deg, at most ln(2 n) / 10 deg above the true max)
+            must stay below it. Why: near stall the BEMT residual of a station can have several
             roots, and the solver's bracket switching between them makes the loads jump.
         observers: None or ((x, y, z), ...) [m], rotor frame at t = 0: the tonal OASPL
             (compact F1A of the BEMT loads; KS max over observers with noise_ks_rho [1/dB]) is
