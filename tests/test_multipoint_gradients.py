@@ -14,7 +14,12 @@ import pytest
 from conftest import assert_gradient_matches, central_difference_study
 
 from proprotor_jax.multipoint import MultipointProblem
-from proprotor_jax.multipoint_config import MultipointSettings, Objective, ObjectiveTerm, OperatingPoint
+from proprotor_jax.multipoint_config import (
+    MultipointSettings,
+    Objective,
+    ObjectiveTerm,
+    OperatingPoint,
+)
 from proprotor_jax.settings import RotorConfig
 
 STEPS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7)

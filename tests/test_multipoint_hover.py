@@ -8,11 +8,25 @@ study's operating range. Budget: ~30 s."""
 
 from __future__ import annotations
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import proprotor_jax as pj
-from proprotor_jax.multipoint import figure_of_merit, helical_tip_mach
+from proprotor_jax.multipoint import (
+    baseline_physical,
+    figure_of_merit,
+    helical_tip_mach,
+    point_primary,
+    point_solution,
+)
+from proprotor_jax.multipoint_config import (
+    MultipointSettings,
+    Objective,
+    ObjectiveTerm,
+    OperatingPoint,
+)
+from proprotor_jax.settings import RotorConfig
 
 R, R_HUB, B, RHO = 0.3048, 0.06096, 3, 1.225
 CHORD = 0.0381
@@ -94,12 +108,6 @@ def test_stall_margin_rejects_the_reversed_flow_hover_root():
     |alpha| near 180 deg, far beyond any limit, so an optimizer cannot exploit it; at -5 deg
     the same blade is a normal hover rotor (|alpha| below 30 deg: the baseline's 47 deg hub twist
     is stalled, which a 10 deg limit rejects too, continuously)."""
-    import jax.numpy as jnp
-
-    from proprotor_jax.multipoint import baseline_physical, point_primary, point_solution
-    from proprotor_jax.multipoint_config import MultipointSettings, Objective, ObjectiveTerm, OperatingPoint
-    from proprotor_jax.settings import RotorConfig
-
     hover = OperatingPoint(name="hover", v_inf=0.0, rpm_bounds=(3000.0, 9000.0), initial_rpm=6390.0,
                            collective_bounds_deg=(-25.0, 20.0), thrust_kind="equal", thrust_N=100.0,
                            alpha_limit_deg=10.0)
