@@ -5,6 +5,8 @@ Everything is SI: density in kg/m^3, speed of sound in m/s, dynamic viscosity in
 
 from __future__ import annotations
 
+import math
+
 import equinox as eqx
 
 from .validation import check_positive_finite
@@ -47,4 +49,26 @@ def isa_sea_level() -> Atmosphere:
     return Atmosphere()
 
 
-__all__ = ["Atmosphere", "isa_sea_level"]
+def isa_atmosphere(altitude) -> Atmosphere:
+    """The International Standard Atmosphere's air at a geopotential ``altitude`` [m] in the
+    troposphere, 0 <= altitude <= 11000 (ISO 2533 / U.S. Standard Atmosphere 1976):
+    T = 288.15 K - 0.0065 K/m h, p = 101325 Pa (T / 288.15 K)^(g0 / (R L)), rho = p / (R T),
+    c0 = sqrt(1.4 R T), mu from Sutherland's law (1.458e-6 T^1.5 / (T + 110.4) Pa s), with
+    g0 = 9.80665 m/s^2, R = 287.05287 J/(kg K), L = 0.0065 K/m. At 0 m it is the study's air
+    (1.225 kg/m^3, 340.294 m/s, 1.7894e-5 Pa s, to the digits given).
+
+    Raises:
+        ValueError: naming ``altitude`` when it is not a finite number in [0, 11000] m.
+    """
+    if isinstance(altitude, bool) or not isinstance(altitude, (int, float)) or not math.isfinite(altitude) \
+            or not 0.0 <= altitude <= 11000.0:
+        raise ValueError(f"altitude must be a number in [0, 11000] m (the ISA troposphere), got {altitude!r}")
+    gas, lapse, g0 = 287.05287, 0.0065, 9.80665
+    temperature = 288.15 - lapse * altitude
+    pressure = 101325.0 * (temperature / 288.15) ** (g0 / (gas * lapse))
+    return Atmosphere(density=pressure / (gas * temperature),
+                      speed_of_sound=math.sqrt(1.4 * gas * temperature),
+                      viscosity=1.458e-6 * temperature**1.5 / (temperature + 110.4))
+
+
+__all__ = ["Atmosphere", "isa_atmosphere", "isa_sea_level"]

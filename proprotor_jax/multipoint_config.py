@@ -29,6 +29,7 @@ import tomllib
 
 import numpy as np
 
+from .atmosphere import isa_atmosphere
 from .settings import INCH, RotorConfig
 
 THRUST_KINDS = ("equal", "at_least")
@@ -63,7 +64,9 @@ class OperatingPoint:
     Fields:
         name: unique label (objective terms name it).
         v_inf: axial flight speed [m/s], >= 0 (0: hover), free stream toward +x (rotor frame).
-        density [kg/m^3], speed_of_sound [m/s], viscosity [Pa s]: the air, each > 0.
+        density [kg/m^3], speed_of_sound [m/s], viscosity [Pa s]: the air, each > 0 (a
+            config may give ``altitude_m`` instead: the ISA troposphere's air there,
+            :func:`~proprotor_jax.atmosphere.isa_atmosphere`).
         rpm_bounds: (lower, upper) [rev/min] of this point's rpm design variable, 0 < lower < upper.
         initial_rpm: start value [rev/min], within rpm_bounds.
         collective_bounds_deg: None (no collective variable: the blade's own twist) or
@@ -349,7 +352,7 @@ SECTION_KEYS = {
     "corrections": {"mach_correction": bool},
     "optimizer": {"method": str, "maxiter": int, "stationarity_tol": float, "feasibility_tol": float},
 }
-POINT_TYPES = {"name": str, "v_inf": float, "density": float, "speed_of_sound": float,
+POINT_TYPES = {"name": str, "v_inf": float, "altitude_m": float, "density": float, "speed_of_sound": float,
                "viscosity": float, "rpm_bounds": list, "initial_rpm": float,
                "collective_bounds_deg": list, "initial_collective_deg": float, "thrust_kind": str,
                "thrust_N": (float, str), "tip_mach_limit": float, "alpha_limit_deg": float, "observers": list,
@@ -388,6 +391,16 @@ def _operating_point(table, k: int) -> OperatingPoint:
     missing = [key for key in OperatingPoint.REQUIRED if key not in values]
     if missing:
         raise ValueError(f"{where}: missing keys {missing}")
+    if "altitude_m" in values:  # ISA air instead of explicit air
+        given = [k for k in ("density", "speed_of_sound", "viscosity") if k in values]
+        if given:
+            raise ValueError(f"{where}.altitude_m: give the ISA altitude or the air ({given}), not both")
+        try:
+            air = isa_atmosphere(values.pop("altitude_m"))
+        except ValueError as exc:
+            raise ValueError(f"{where}.altitude_m: {exc}") from exc
+        values.update(density=float(air.density), speed_of_sound=float(air.speed_of_sound),
+                      viscosity=float(air.viscosity))
     for key in ("rpm_bounds", "collective_bounds_deg"):
         if key in values:
             values[key] = tuple(values[key])

@@ -64,6 +64,7 @@ BAD = [
     ('kind = "weighted"', 'kind = "loudness"', "objective.kind must be one of"),
     ("reference = 0.70", "reference = 0.0", "objective.term[0].reference must be a positive"),
     ('model = "bemt"', 'model = "uvlm"', "case.model must be 'bemt'"),
+    ("v_inf = 0.0\n", "v_inf = 0.0\naltitude_m = 1000.0\n", "operating_point[0].altitude_m: give the ISA altitude or"),
 ]
 
 
@@ -85,6 +86,29 @@ def test_single_objective_efficiency_at_hover_names_objective_point(tmp_path):
     with pytest.raises(ValueError, match="objective.point: efficiency needs a flight speed") as err:
         read_multipoint_config(path)
     assert str(path) in str(err.value)
+
+
+def test_isa_altitude_gives_the_standard_atmosphere(tmp_path):
+    """altitude_m instead of explicit air: U.S. Standard Atmosphere 1976 table values at 1000 m
+    (1.1117 kg/m^3, 336.434 m/s, 1.7579e-5 Pa s) and 5000 m (0.73612 kg/m^3, 320.529 m/s,
+    1.6282e-5 Pa s); sea level is the study's air."""
+    from proprotor_jax.atmosphere import isa_atmosphere
+
+    air = "density = 1.225\nspeed_of_sound = 340.294\nviscosity = 1.7894e-5\nrpm_bounds = [3000.0, 9000.0]\ninitial_rpm = 5200.0"
+    s = read_multipoint_config(write(tmp_path, air, "altitude_m = 1000.0\nrpm_bounds = [3000.0, 9000.0]\ninitial_rpm = 5200.0"))
+    hover = s.point("hover")
+    assert hover.density == pytest.approx(1.1117, rel=1e-4)
+    assert hover.speed_of_sound == pytest.approx(336.434, rel=1e-5)
+    assert hover.viscosity == pytest.approx(1.7579e-5, rel=1e-4)
+    high = isa_atmosphere(5000.0)
+    assert (float(high.density), float(high.speed_of_sound)) == (pytest.approx(0.73612, rel=1e-4),
+                                                                 pytest.approx(320.529, rel=1e-5))
+    assert float(high.viscosity) == pytest.approx(1.6282e-5, rel=1e-4)
+    sea = isa_atmosphere(0.0)
+    assert (float(sea.density), float(sea.speed_of_sound), float(sea.viscosity)) == (
+        pytest.approx(1.225, rel=1e-6), pytest.approx(340.294, rel=1e-6), pytest.approx(1.7894e-5, rel=1e-4))
+    with pytest.raises(ValueError, match="altitude_m: altitude must be a number in"):
+        read_multipoint_config(write(tmp_path, air, "altitude_m = 20000.0\nrpm_bounds = [3000.0, 9000.0]\ninitial_rpm = 5200.0"))
 
 
 def test_missing_file_and_bad_toml(tmp_path):
