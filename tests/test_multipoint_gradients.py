@@ -1,5 +1,5 @@
 """Exact gradients of the multi-point BEMT problem (proprotor_jax.multipoint) vs central finite
-differences with a step-size study (steps 1e-2 .. 1e-7, float64), on a coarse blade (10
+differences with a step-size study (steps 1e-2 .. 1e-9, float64), on a coarse blade (10
 stations): every output row (per point thrust, torque, power, efficiency, figure of merit,
 helical tip Mach, the differentiated OASPL, the stall-margin KS of alpha, the curvature
 measures) along each point's rpm, the
@@ -22,7 +22,9 @@ from proprotor_jax.multipoint_config import (
 )
 from proprotor_jax.settings import RotorConfig
 
-STEPS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
+# to 1e-9, not 1e-7: the chord-curvature KS (rho = 100 on O(1) curvatures) is so sharp that its
+# truncation error still falls at 1e-7; its round-off rise shows at 1e-8..1e-9
+STEPS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
 MIC = (4.3456, 2.2735, 2.7095)
 
 
@@ -56,12 +58,14 @@ def start(prob):
 
 
 def check_study(exact, study, label):
-    """The best step agrees to 1e-6; where the derivative is nonzero the error first falls from
-    the largest step (truncation) before it rises again (round-off), i.e. the comparison
-    resolves the derivative; a derivative that is exactly zero has a zero difference."""
+    """The best step agrees to 1e-6, and the error falls from the largest step (truncation)
+    to its minimum at an interior step, then rises toward the smallest (round-off): the
+    comparison resolves the derivative. (An error already at 1e-9 at the largest step, or at
+    1e-10 at the smallest, is at the noise floor and exempt from the shape check.)"""
     errs = assert_gradient_matches(exact, study, rtol=1e-6, label=label)
     best = int(np.argmin([e for _, e in errs]))
-    assert errs[best][1] < errs[0][1] or errs[0][1] < 1e-9, label
+    assert errs[best][1] < errs[0][1] or errs[0][1] < 1e-9, label  # falls
+    assert best < len(errs) - 1 or errs[best][1] < 1e-10, label  # then rises
     return errs
 
 
