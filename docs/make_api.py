@@ -31,6 +31,8 @@ MODULES = [
     ("proprotor_jax.settings", ["CaseSettings", "RotorConfig", "WingConfig", "CompileKey", "load_polar"]),
     ("proprotor_jax.problem", ["DesignProblem", "analyze", "case_air", "case_rotor", "case_settings", "design_from_scaled",
                                "load_initial_design", "design_from_result", "experiments_dir"]),
+    ("proprotor_jax.multipoint_config", None),
+    ("proprotor_jax.multipoint", None),
     ("proprotor_jax.optimizers", None),
     ("proprotor_jax.openmdao", None),
     ("proprotor_jax.sweeps", None),
