@@ -48,6 +48,9 @@ from .performance import propulsive_efficiency
 #: where limited)
 POINT_OUTPUTS = ("thrust", "torque", "power", "efficiency", "figure_of_merit", "tip_mach")
 
+#: how often each compiled program has been traced in this process (no-retrace tests read it)
+TRACES = {"jacobian": 0, "values": 0, "reported": 0}
+
 #: KS parameter [1/deg] of the stall-margin aggregate over stations (OperatingPoint.alpha_limit_deg)
 ALPHA_KS_RHO = 10.0
 
@@ -257,7 +260,12 @@ class _Key:
 @functools.lru_cache(maxsize=16)
 def _jacobian_program(key: _Key):
     settings = key.settings
-    return jax.jit(lambda p: values_and_jacobian(p, settings))
+
+    def program(p):
+        TRACES["jacobian"] += 1
+        return values_and_jacobian(p, settings)
+
+    return jax.jit(program)
 
 
 @functools.lru_cache(maxsize=16)
@@ -265,6 +273,7 @@ def _values_program(key: _Key):
     settings = key.settings
 
     def values(p):
+        TRACES["values"] += 1
         primary = jnp.concatenate([point_primary(p, settings, i) for i in range(len(settings.points))])
         return derived_outputs(p, primary, settings)
 
@@ -278,6 +287,7 @@ def _reported_program(key: _Key):
     settings = key.settings
 
     def reported(p):
+        TRACES["reported"] += 1
         levels, alphas = [], []
         for i, point in enumerate(settings.points):
             rotor, omega, sol = point_solution(p, settings, i)

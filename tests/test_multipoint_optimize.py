@@ -70,3 +70,24 @@ def test_slsqp_converges_and_a_resumed_run_reaches_the_same_optimum(problem, tmp
     f_resumed, _, _, _ = problem.objective_and_constraints(resumed.x, gradients=False)
     assert f_resumed == pytest.approx(f_full, abs=1e-9)
     np.testing.assert_allclose(resumed.x, full.x, atol=1e-4)
+
+
+def test_a_new_weight_or_target_compiles_nothing(problem):
+    """The objective weights, thrust targets, limits, bounds and names are host-side: a problem
+    built from settings that differ only in those reuses the compiled programs (traced once)."""
+    from proprotor_jax.multipoint import TRACES
+
+    s = problem.settings
+    problem.objective_and_constraints(problem.initial_point(), gradients=True)  # compiled here at the latest
+    before = dict(TRACES)
+    hover = dataclasses.replace(s.point("hover"), thrust_N=150.0, tip_mach_limit=0.55, description="other")
+    other = pj.MultipointProblem(s.replace(name="renamed", objective=s.objective.with_weights([0.2, 0.8]),
+                                           points=(hover, s.point("cruise"))))
+    x = other.initial_point() + 0.01
+    f, g, df, dg = other.objective_and_constraints(x, gradients=True)
+    assert TRACES == before
+    assert other.thrust_required["hover"] == 150.0 and np.all(np.isfinite(df)) and np.all(np.isfinite(dg))
+    # the control: a change the traced function reads (the hover point's flight speed) traces again
+    climb = dataclasses.replace(s.point("hover"), v_inf=1.0)
+    pj.MultipointProblem(s.replace(points=(climb, s.point("cruise")))).objective_and_constraints(x, gradients=False)
+    assert TRACES["values"] == before["values"] + 1
