@@ -91,3 +91,25 @@ def test_a_new_weight_or_target_compiles_nothing(problem):
     climb = dataclasses.replace(s.point("hover"), v_inf=1.0)
     pj.MultipointProblem(s.replace(points=(climb, s.point("cruise")))).objective_and_constraints(x, gradients=False)
     assert TRACES["values"] == before["values"] + 1
+
+
+def test_concavity_rows_per_station_at_the_baseline(problem):
+    """concavity_form "stations": one row per interior station, host-side (no new program). At
+    the baseline blade the chord is constant (c'' = 0: rows 0) and the twist atan(P / (2 pi r))
+    is convex in r (theta'' = 16 pi^3 P r / (4 pi^2 r^2 + P^2)^2 > 0: rows -theta'' R^2 < 0)."""
+    from proprotor_jax.multipoint import TRACES
+
+    problem.objective_and_constraints(problem.initial_point(), gradients=True)  # compiled here at the latest
+    before = dict(TRACES)
+    s = problem.settings.replace(concavity=True, concavity_form="stations")
+    prob = pj.MultipointProblem(s)
+    n = s.num_stations - 2
+    names = prob.constraint_names
+    assert names[-2 * n:] == tuple(f"chord_concavity[{i}]" for i in range(1, n + 1)) + tuple(
+        f"twist_concavity[{i}]" for i in range(1, n + 1))
+    _, g, _, dg = prob.objective_and_constraints(prob.initial_point())
+    chord_rows, twist_rows = g[-2 * n:-n], g[-n:]
+    np.testing.assert_allclose(chord_rows, 0.0, atol=1e-9)
+    assert np.all(twist_rows < 0)
+    assert dg.shape == (len(names), prob.num_variables)
+    assert TRACES == before
