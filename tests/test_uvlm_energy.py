@@ -20,7 +20,6 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
 from conftest import REPO_ROOT
 
 import proprotor_jax as pj

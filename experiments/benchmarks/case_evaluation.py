@@ -19,11 +19,19 @@ the pure-JAX fallback (whose reverse pass is the slow part): a silent fallback, 
 regression of the lattice, shows up as a jump in that column.
 
     python experiments/benchmarks/case_evaluation.py case2 --repeats 2 [--require-native]
+
+A case may carry settings overrides, ``CASE:field=value,field=value`` (values as JSON, ``null``
+for None), to time a variant against its case in the same run, e.g. the cases' mesh without the
+smoothed wake convection and the former 20 uniform strips:
+
+    python experiments/benchmarks/case_evaluation.py case2 case2:convection_core_radius=null \
+        'case2:num_stations=20,span_spacing="stations",convection_core_radius=null' --repeats 2
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import statistics
@@ -72,9 +80,29 @@ def print_header():
           + ("" if reason is None else f" (native unavailable: {reason})"))
 
 
-def time_case(case: str, repeats: int):
+def parse_case(spec: str) -> tuple[str, dict]:
+    """("case2", {"num_stations": 20}) from "case2:num_stations=20" (values as JSON).
+
+    Raises:
+        SystemExit: naming the spec when an override is not ``field=<JSON value>``.
+    """
+    case, _, rest = spec.partition(":")
+    overrides = {}
+    for item in filter(None, rest.split(",")):
+        field, eq, value = item.partition("=")
+        try:
+            if not eq:
+                raise ValueError("no '='")
+            overrides[field.strip()] = json.loads(value)
+        except ValueError as exc:
+            raise SystemExit(f"cases: bad override {item!r} in {spec!r} (field=<JSON value>): {exc}") from exc
+    return case, overrides
+
+
+def time_case(spec: str, repeats: int):
     t0 = time.perf_counter()
-    prob = DesignProblem.from_case(case)
+    case, overrides = parse_case(spec)
+    prob = DesignProblem.from_case(case, **overrides)
     x0 = prob.initial_point()
     prob.objective_and_constraints(x0 + 1e-4)
     prob.evaluate(x0 + 1e-4)
@@ -108,11 +136,12 @@ def main():
     if reference is not None:
         print(f"reference: native forward sweep of {REFERENCE_PAIRS[0]} x {REFERENCE_PAIRS[1]} pairs "
               f"{reference * 1e3:.2f} ms (best of 5)")
-    print(f"{'case':8} {'setup+compile s':>16} {'model s':>9} {'report s':>9} {'iteration s':>12} "
+    width = max(8, *(len(c) for c in args.cases))
+    print(f"{'case':{width}} {'setup+compile s':>16} {'model s':>9} {'report s':>9} {'iteration s':>12} "
           f"{'iteration / reference':>22}")
     for case, comp, model, report in rows:
         ratio = f"{(model + report) / reference:22.0f}" if reference is not None else f"{'n/a':>22}"
-        print(f"{case:8} {comp:16.1f} {model:9.2f} {report:9.2f} {model + report:12.2f} {ratio}")
+        print(f"{case:{width}} {comp:16.1f} {model:9.2f} {report:9.2f} {model + report:12.2f} {ratio}")
 
 
 if __name__ == "__main__":
