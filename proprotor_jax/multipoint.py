@@ -42,6 +42,7 @@ from .atmosphere import Atmosphere
 from .constraints import ks_max, ks_min, second_derivative
 from .geometry import Design, rotor_from_design
 from .multipoint_config import MultipointSettings, read_multipoint_config
+from .optimizers.common import checked_design_vector
 from .performance import propulsive_efficiency
 
 #: outputs of every point, in the order of the output vector (then "oaspl" and "alpha_max"
@@ -394,15 +395,7 @@ class MultipointProblem:
 
     def check_x(self, x) -> np.ndarray:
         """x as float64 (n,); ValueError naming ``x`` when not numeric, of another shape or not finite."""
-        try:
-            x = np.asarray(x, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError("x must be a numeric vector") from exc
-        if x.shape != (self.num_variables,):
-            raise ValueError(f"x must have shape ({self.num_variables},), got {x.shape}")
-        if not np.all(np.isfinite(x)):
-            raise ValueError(f"x must be finite, got {x}")
-        return x
+        return checked_design_vector(x, self.num_variables)
 
     def physical_from_x(self, x) -> np.ndarray:
         """(n,) physical p: rpm [rev/min], collective [rad], chord_cp [m], twist_cp [rad]."""

@@ -66,6 +66,7 @@ from .geometry import (
     rotor_from_design,
     rpm_to_omega,
 )
+from .optimizers.common import checked_design_vector
 from .performance import propulsive_efficiency
 from .settings import CaseSettings, CompileKey, RotorConfig
 
@@ -483,15 +484,7 @@ class DesignProblem:
     def check_x(self, x) -> np.ndarray:
         """x as a float64 (13,) array; ValueError naming ``x`` when it is not numeric, has
         another shape or is not finite."""
-        try:
-            x = np.asarray(x, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError("x must be a numeric vector") from exc
-        if x.shape != (self.num_variables,):
-            raise ValueError(f"x must have shape ({self.num_variables},), got {x.shape}")
-        if not np.all(np.isfinite(x)):
-            raise ValueError(f"x must be finite, got {x}")
-        return x
+        return checked_design_vector(x, self.num_variables)
 
     # ---- the compiled function ---------------------------------------------------------
     def _output_vector(self, x):

@@ -10,6 +10,20 @@ import numpy as np
 from .kkt import kkt_measures
 
 
+def checked_design_vector(x, num_variables: int) -> np.ndarray:
+    """x as float64 (num_variables,); ValueError naming ``x`` when it is not numeric, has
+    another shape or is not finite (the problems' ``check_x``)."""
+    try:
+        x = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError("x must be a numeric vector") from exc
+    if x.shape != (num_variables,):
+        raise ValueError(f"x must have shape ({num_variables},), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"x must be finite, got {x}")
+    return x
+
+
 def kkt_at(prob, x, active_tol=1e-6):
     """KKT measures of ``prob`` at x (see kkt.kkt_measures) plus the active constraint names."""
     f, g, df, dg = prob.objective_and_constraints(x, gradients=True)
