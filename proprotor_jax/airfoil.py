@@ -385,4 +385,72 @@ def naca4_mean_line(designation: str, num_points: int = CAMBER_POINTS) -> np.nda
     return np.where(x < p, front, back)
 
 
-__all__ = ["Polar", "naca0012", "naca4_camber", "naca4_mean_line", "CAMBER_POINTS"]
+
+# ---- one polar per station ----------------------------------------------------------------
+# A rotor may carry one Polar per station (blended sections). Looking each station up in its
+# own call would copy the lookup's graph once per station into every traced program (compile
+# time grows with the station count); instead the stations whose polars have the same table
+# shapes and alpha buckets are stacked and looked up in one vmapped call.
+
+
+def _layout(polar: Polar):
+    """What must agree for two polars to be stacked: the static bucket settings and the
+    shapes of the table leaves (the name may differ)."""
+    leaves = jax.tree.leaves(polar)
+    return (polar.bucket_origin, polar.bucket_scale, polar.bucket_start is None,
+            tuple((leaf.shape, leaf.dtype) for leaf in leaves))
+
+
+def _stacked(polars) -> Polar:
+    """One Polar whose table leaves carry a leading axis over ``polars`` (same layout)."""
+    treedef = jax.tree.structure(polars[0])
+    columns = zip(*(jax.tree.leaves(p) for p in polars))
+    return jax.tree.unflatten(treedef, [jnp.stack(column) for column in columns])
+
+
+def _by_layout(polars) -> list[np.ndarray]:
+    groups: dict = {}
+    for i, polar in enumerate(polars):
+        groups.setdefault(_layout(polar), []).append(i)
+    return [np.asarray(idx) for idx in groups.values()]
+
+
+def _per_station(polars, lookup, *station_arrays):
+    """Apply ``lookup(polar, *arrays)`` station by station (arrays: leading axis = station),
+    one vmapped call per group of polars with the same layout; results stacked on axis 0."""
+    n = len(polars)
+    for a in station_arrays:
+        if a.ndim < 1 or a.shape[0] != n:
+            raise ValueError(f"per-station lookup: arrays need a leading axis of {n} stations, "
+                             f"got shape {a.shape}")
+    groups = _by_layout(polars)
+    results = None
+    for idx in groups:
+        values = jax.vmap(lookup)(_stacked([polars[i] for i in idx]), *(a[idx] for a in station_arrays))
+        if len(groups) == 1:
+            return values
+        if results is None:
+            results = [jnp.zeros((n,) + v.shape[1:], v.dtype) for v in values]
+        results = [r.at[idx].set(v) for r, v in zip(results, values)]
+    return tuple(results)
+
+
+def station_coefficients(polars, alpha, reynolds):
+    """(cl, cd) with one polar per station: ``polars`` a sequence of n :class:`Polar`,
+    ``alpha`` [rad] of shape (n, ...), ``reynolds`` broadcastable to it with the same leading
+    axis (e.g. (n, 1)). Same values as looking up station i in ``polars[i]``."""
+    alpha = jnp.asarray(alpha, dtype=jnp.float64)
+    reynolds = jnp.asarray(reynolds, dtype=jnp.float64)
+    if reynolds.ndim < alpha.ndim:
+        reynolds = reynolds.reshape(reynolds.shape + (1,) * (alpha.ndim - reynolds.ndim))
+    return _per_station(polars, lambda p, a, r: p(a, r), alpha, reynolds)
+
+
+def station_max_lift(polars, reynolds):
+    """(n, ...) maximum cl (|alpha| <= 30 deg) of station i's polar at ``reynolds[i]``."""
+    reynolds = jnp.asarray(reynolds, dtype=jnp.float64)
+    return _per_station(polars, lambda p, r: (p.max_lift(r),), reynolds)[0]
+
+
+__all__ = ["Polar", "naca0012", "naca4_camber", "naca4_mean_line", "CAMBER_POINTS", "station_coefficients",
+           "station_max_lift"]

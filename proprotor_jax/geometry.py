@@ -17,7 +17,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .airfoil import Polar, naca0012
+from .airfoil import Polar, naca0012, station_coefficients, station_max_lift
 from .spline import pchip
 from .validation import as_concrete_array, check_count, is_concrete
 
@@ -211,19 +211,18 @@ class Rotor(eqx.Module):
     def section_coefficients(self, alpha, reynolds):
         """(cl, cd) at each station: ``alpha`` [rad] and ``reynolds`` of shape (n, ...).
 
-        With one shared polar the lookup is vectorized; with one polar per station each
-        station uses its own table.
+        With one polar per station each station uses its own table
+        (:func:`proprotor_jax.airfoil.station_coefficients`, vectorized over the stations).
         """
         if isinstance(self.polar, Polar):
             return self.polar(alpha, reynolds)
-        out = [p(alpha[i], reynolds[i]) for i, p in enumerate(self.polar)]
-        return jnp.stack([o[0] for o in out]), jnp.stack([o[1] for o in out])
+        return station_coefficients(self.polar, alpha, reynolds)
 
     def max_lift(self, reynolds):
         """(n,) maximum section cl at each station's Reynolds number (for stall limiters)."""
         if isinstance(self.polar, Polar):
             return self.polar.max_lift(reynolds)
-        return jnp.stack([p.max_lift(reynolds[i]) for i, p in enumerate(self.polar)])
+        return station_max_lift(self.polar, reynolds)
 
 
 def default_stations(num_stations: int, hub_radius=HUB_RADIUS, tip_radius=TIP_RADIUS):

@@ -168,3 +168,27 @@ def test_baseline_design_can_be_built_inside_jit():
     # and it is the study's 16-inch pitch: tan(theta) = P / (2 pi r)
     np.testing.assert_allclose(np.tan(np.asarray(eager.twist_cp)) * 2 * np.pi * np.asarray(eager.cp_radii),
                                16 * 0.0254, rtol=1e-14)
+
+
+def test_station_lookup_equals_each_station_in_its_own_polar():
+    """One polar per station, vectorized over the stations (grouped by table layout: here a
+    Reynolds table, a one-row polar and a scaled copy of the table) against each station
+    looked up in its own polar; a wrong station axis is refused."""
+    from proprotor_jax.airfoil import station_coefficients, station_max_lift
+
+    table = pj.naca0012()
+    re = 10.0 ** np.asarray(table.log10_reynolds)
+    scaled = pj.Polar(table.alpha, 1.1 * np.asarray(table.cl_table), np.asarray(table.cd_table), reynolds=re)
+    one_row = pj.Polar(table.alpha, np.asarray(table.cl_table)[2], np.asarray(table.cd_table)[2])
+    polars = [table, one_row, scaled, table, one_row]
+    alpha = np.deg2rad(np.linspace(-12.0, 18.0, 15)).reshape(5, 3)
+    reynolds = np.array([6e4, 2e5, 3.3e5, 8e5, 1.2e6])[:, None]
+    cl, cd = jax.jit(station_coefficients)(polars, alpha, reynolds)
+    cl_max = jax.jit(station_max_lift)(polars, reynolds[:, 0])
+    for i, p in enumerate(polars):
+        cl_i, cd_i = p(alpha[i], reynolds[i])
+        np.testing.assert_allclose(np.asarray(cl[i]), np.asarray(cl_i), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(np.asarray(cd[i]), np.asarray(cd_i), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(float(cl_max[i]), float(p.max_lift(reynolds[i, 0])), rtol=0, atol=1e-14)
+    with pytest.raises(ValueError, match="leading axis of 5 stations"):
+        station_coefficients(polars, alpha[:4], reynolds[:4])

@@ -31,9 +31,7 @@ from typing import NamedTuple
 
 import equinox as eqx
 import jax.numpy as jnp
-import numpy as np
 
-from ..airfoil import Polar
 from ..atmosphere import Atmosphere
 from ..geometry import Rotor
 from . import corrections
@@ -73,23 +71,6 @@ class StationInputs(eqx.Module):
     pitch: jnp.ndarray
     air: Atmosphere
     mach_factor: jnp.ndarray
-
-
-def section_coefficients(rotor: Rotor, alpha, reynolds):
-    """``rotor.section_coefficients`` with the per-station polar case grouped: stations that
-    share one Polar object are looked up in one call (same values, fewer graph copies)."""
-    if isinstance(rotor.polar, Polar):
-        return rotor.polar(alpha, reynolds)
-    groups = {}
-    for i, p in enumerate(rotor.polar):
-        groups.setdefault(id(p), (p, []))[1].append(i)
-    cl = jnp.zeros(alpha.shape)
-    cd = jnp.zeros(alpha.shape)
-    for p, idx in groups.values():
-        idx = np.asarray(idx)
-        cl_g, cd_g = p(alpha[idx], reynolds[idx])
-        cl, cd = cl.at[idx].set(cl_g), cd.at[idx].set(cd_g)
-    return cl, cd
 
 
 def _safe(ok, x, fill=1.0):
@@ -154,10 +135,10 @@ def _section(phi, inp: StationInputs, cfg: Config) -> _Section:
     # (n, 1) against (n, m) angles: the polar finds the Reynolds interval once per station
     re_b = ex(reynolds)
     if cfg.turbine:
-        cl, cd = section_coefficients(rotor, -alpha, re_b)
+        cl, cd = rotor.section_coefficients(-alpha, re_b)
         cl = -cl
     else:
-        cl, cd = section_coefficients(rotor, alpha, re_b)
+        cl, cd = rotor.section_coefficients(alpha, re_b)
     if cfg.reynolds is not None:
         cl, cd = corrections.skin_friction(cl, cd, re_b, cfg.reynolds)
     # mach_factor 0 gives sqrt(1 - 0) = 1 exactly: cl unchanged

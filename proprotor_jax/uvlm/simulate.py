@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..airfoil import Polar
+from ..airfoil import Polar, station_coefficients, station_max_lift
 from ..atmosphere import Atmosphere
 from ..geometry import Rotor
 from ..performance import propulsive_efficiency
@@ -192,12 +192,12 @@ def _strip_polar_functions(rotor: Rotor, strips):
         return (lambda alpha, re: rotor.polar(alpha, re)), (lambda re: rotor.polar.max_lift(re))
     polars = [rotor.polar[k] for k in strips.polar_index]
 
-    def coefficients(alpha, re):
-        out = [p(alpha[..., k], re[..., k]) for k, p in enumerate(polars)]
-        return jnp.stack([o[0] for o in out], -1), jnp.stack([o[1] for o in out], -1)
+    def coefficients(alpha, re):  # strips on the last axis; the lookup wants them first
+        cl, cd = station_coefficients(polars, jnp.moveaxis(alpha, -1, 0), jnp.moveaxis(re, -1, 0))
+        return jnp.moveaxis(cl, 0, -1), jnp.moveaxis(cd, 0, -1)
 
     def max_lift(re):
-        return jnp.stack([p.max_lift(re[..., k]) for k, p in enumerate(polars)], -1)
+        return jnp.moveaxis(station_max_lift(polars, jnp.moveaxis(re, -1, 0)), 0, -1)
 
     return coefficients, max_lift
 
