@@ -102,10 +102,11 @@ def test_oaspl_gradient_coarse_free_wake():
     _check_oaspl(_make_oaspl(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5), 1e-5, (1e-4, 1e-5, 1e-6))
 
 
-@pytest.mark.parametrize("wake_velocity", ["full", "axial"])
+@pytest.mark.parametrize("wake_velocity", [pytest.param("full", marks=pytest.mark.slow), "axial"])
 def test_oaspl_gradient_coarse_free_wake_with_wing(wake_velocity):
-    """Case 6's acoustic path, with the full wake convection and with the axial option that
-    experiments/case6.toml uses."""
+    """Case 6's acoustic path, with the axial wake convection that experiments/case6.toml uses
+    and (slow: the acoustic chain after the loads is the same, and the full convection's
+    gradients with the wing are checked on thrust and torque above) the full convection."""
     _check_oaspl(_make_oaspl(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, wing=_case6_wing(),
                              wake_velocity=wake_velocity), 1e-5, (1e-4, 1e-5, 1e-6))
 
