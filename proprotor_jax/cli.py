@@ -61,10 +61,13 @@ def optimize_to_folder(settings, out, *, x0=None, resume: bool = False, maxiter:
 
 
 def _optimize(args) -> int:
+    from .multipoint_run import is_multipoint_config
     from .problem import case_settings
 
     if args.maxiter is not None and args.maxiter < 1:
         raise ValueError(f"--maxiter must be >= 1, got {args.maxiter}")
+    if is_multipoint_config(args.config):
+        return _optimize_multipoint(args)
     s = case_settings(args.config, **({"method": args.method} if args.method else {}))
     out = pathlib.Path(args.out)
     res, record = optimize_to_folder(s, out, resume=args.resume, maxiter=args.maxiter,
@@ -77,6 +80,25 @@ def _optimize(args) -> int:
         "stationarity": k["stationarity"], "feasibility": k["feasibility"],
         "active_constraints": res.active_constraints, "wall_time_s": record["total_wall_time_s"],
         "figures": [str(out / "design.png"), str(out / "convergence.png")],
+    }, indent=2))
+    return 0 if res.success else 1
+
+
+def _optimize_multipoint(args) -> int:
+    """``optimize`` of a config with [[operating_point]] tables (proprotor_jax.multipoint_run)."""
+    from .multipoint_run import optimize_config_to_folder
+
+    if args.method not in (None, "slsqp"):
+        raise ValueError(f"--method: a multi-point study runs SLSQP only, got {args.method!r}")
+    res, record = optimize_config_to_folder(args.config, args.out, resume=args.resume,
+                                            maxiter=args.maxiter, progress=not args.quiet)
+    print(json.dumps({
+        "case": record["case"], "success": res.success, "result": res.result, "iterations": res.iterations,
+        "points": {name: {k: p[k] for k in ("rpm", "thrust", "efficiency", "figure_of_merit")}
+                   for name, p in record["final"]["points"].items()},
+        "stationarity": record["stationarity"], "feasibility": record["feasibility"],
+        "active_constraints": res.active_constraints, "wall_time_s": record["total_wall_time_s"],
+        "figures": record["figures"],
     }, indent=2))
     return 0 if res.success else 1
 
@@ -253,7 +275,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="proprotor-jax", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("optimize", help="run a design optimization from a TOML config")
-    p.add_argument("config", help="path of a TOML config (e.g. experiments/case1.toml), or in a "
+    p.add_argument("config", help="path of a TOML config (e.g. experiments/case1.toml, or a multi-point "
+                                  "study such as experiments/multipoint/hover_cruise.toml), or in a "
                                   "source checkout a case name of experiments/ such as case1")
     p.add_argument("--out", required=True, help="output folder: history.jsonl, result.json, figures")
     p.add_argument("--method", choices=("slsqp", "auglag"), default=None, help="override the config's method")

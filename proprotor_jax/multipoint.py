@@ -59,8 +59,8 @@ ALPHA_KS_RHO = 10.0
 def figure_of_merit(thrust, power, density, disk_area):
     """Hover figure of merit FM = T^1.5 / (sqrt(2 rho A) P) [-] (momentum theory's ideal
     induced power over the shaft power). thrust [N], power [W], density [kg/m^3], disk_area
-    [m^2]. 0 where T <= 0 or P <= 0; the inner ``where`` keeps the unused branch's gradient
-    finite."""
+    [m^2]. 0 where T <= 0 or P <= 0, where it is undefined (:meth:`MultipointProblem.evaluate`
+    reports None there); the inner ``where`` keeps the unused branch's gradient finite."""
     ok = (thrust > 0) & (power > 0)
     t = jnp.where(ok, thrust, 1.0)
     return jnp.where(ok, t**1.5 / (jnp.sqrt(2.0 * density * disk_area) * jnp.where(ok, power, 1.0)), 0.0)
@@ -69,6 +69,16 @@ def figure_of_merit(thrust, power, density, disk_area):
 def helical_tip_mach(omega, v_inf, tip_radius, speed_of_sound):
     """sqrt((Omega R)^2 + V^2) / c0 [-]: omega [rad/s], v_inf [m/s], tip_radius [m], c0 [m/s]."""
     return jnp.sqrt((omega * tip_radius) ** 2 + v_inf**2) / speed_of_sound
+
+
+def _with_regime(row: dict) -> dict:
+    """A point's reported outputs with ``regime``: "propulsive" where thrust and shaft power
+    are > 0; otherwise "no thrust" or "windmilling" and the figure of merit and efficiency,
+    undefined there, None (the traced outputs hold 0 there, which only the optimizer sees)."""
+    if row["thrust"] > 0 and row["power"] > 0:
+        return {**row, "regime": "propulsive"}
+    regime = "no thrust" if row["thrust"] <= 0 else "windmilling"
+    return {**row, "regime": regime, "figure_of_merit": None, "efficiency": None}
 
 
 # ---- the design vector ----------------------------------------------------------------------
@@ -494,22 +504,25 @@ class MultipointProblem:
         return df, dg
 
     def progress_report(self, x) -> dict:
-        """Per point rpm and thrust [N], and the objective's quantities, at x."""
-        e = self.evaluate(x, with_oaspl=False)
+        """Per point rpm and thrust [N], and the objective's quantities (as the objective
+        sees them: 0 where a point has no thrust or no shaft power), at x."""
+        values, _ = self.outputs(x)
+        omegas = np.asarray(split_physical(jnp.asarray(self.physical_from_x(x)), self.settings)[0])
         out = {}
-        for p in self.settings.points:
-            out[f"{p.name}.rpm"] = e["points"][p.name]["rpm"]
-            out[f"{p.name}.thrust"] = e["points"][p.name]["thrust"]
+        for i, p in enumerate(self.settings.points):
+            out[f"{p.name}.rpm"] = float(omegas[i] * 30.0 / np.pi)
+            out[f"{p.name}.thrust"] = float(values[self._index[f"{p.name}.thrust"]])
         for t in self.settings.objective.terms:
-            out[f"{t.point}.{t.kind}"] = e["points"][t.point][t.kind]
+            out[f"{t.point}.{t.kind}"] = float(values[self._index[f"{t.point}.{t.kind}"]])
         return out
 
     def evaluate(self, x, with_oaspl: bool = True) -> dict:
         """Physical outputs at x: per point rpm, collective_deg, thrust [N], torque [N m],
         power [W], efficiency, figure_of_merit, tip_mach, oaspl [dB] (None without
         observers) and max_abs_alpha_deg (largest |section angle of attack|; both None with
-        ``with_oaspl`` False, which skips their forward run); the blade's chord_cp [m] and twist_cp_deg;
-        the objective and the constraints by name."""
+        ``with_oaspl`` False, which skips their forward run) and regime ("propulsive", or "no
+        thrust" / "windmilling" with figure_of_merit and efficiency None); the blade's
+        chord_cp [m] and twist_cp_deg; the objective and the constraints by name."""
         values, _ = self.outputs(x)
         f, g, _, _ = self._assemble(values, None)
         p = self.physical_from_x(x)
@@ -521,7 +534,7 @@ class MultipointProblem:
             row.update(rpm=float(omegas[i] * 30.0 / np.pi), collective_deg=float(np.rad2deg(collectives[i])),
                        oaspl=None if levels is None or np.isnan(levels[i]) else float(levels[i]),
                        max_abs_alpha_deg=None if alphas is None else float(alphas[i]))
-            points[point.name] = row
+            points[point.name] = _with_regime(row)
         return {"objective": f, "constraints": dict(zip(self.constraint_names, g.tolist())),
                 "points": points, "chord_cp": chord_cp.tolist(), "twist_cp_deg": np.rad2deg(twist_cp).tolist()}
 

@@ -113,3 +113,62 @@ def test_concavity_rows_per_station_at_the_baseline(problem):
     assert np.all(twist_rows < 0)
     assert dg.shape == (len(names), prob.num_variables)
     assert TRACES == before
+
+
+def _quiet_copy(tmp_path, **replace):
+    """The committed study's config in tmp_path: absolute polar path, no observers (no
+    acoustics: the fixture's compiled programs serve it), and ``replace``'s text edits."""
+    text = STUDY.read_text().replace('"../data/', f'"{STUDY.parent.parent}/data/')
+    text = "\n".join(line for line in text.splitlines() if not line.startswith("observer"))
+    for old, new in replace.items():
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / "study.toml"
+    path.write_text(text + "\n")
+    return path
+
+
+def test_cli_runs_a_multipoint_config_into_a_folder_and_guards_its_resume(problem, tmp_path, capsys):
+    """``proprotor-jax optimize`` of a config with [[operating_point]] tables: converged from
+    the baseline at the committed w = 0.5 front point (reached there from another start, the
+    w = 0.6 optimum); the files written; a resume with another iteration limit continues, one
+    under another hover thrust is refused before anything runs."""
+    from proprotor_jax import cli
+
+    out = tmp_path / "run"
+    assert cli.main(["optimize", str(_quiet_copy(tmp_path)), "--out", str(out), "--quiet"]) == 0
+    assert {p.name for p in out.iterdir()} >= {"settings.json", "history.jsonl", "result.json", "design.png",
+                                                "convergence.png"}
+    record = json.loads((out / "result.json").read_text())
+    assert record["result"] == "converged" and record["stationarity"] <= 1e-6 and record["feasibility"] <= 1e-8
+    committed = json.loads((STUDY.parents[1] / "results" / "multipoint_bemt" / "w_0.50" / "result.json").read_text())
+    for point, key in (("hover", "figure_of_merit"), ("cruise", "efficiency")):
+        assert record["final"]["points"][point][key] == pytest.approx(committed["final"]["points"][point][key], abs=1e-6)
+    assert record["final"]["points"]["hover"]["regime"] == "propulsive"
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["points"]["hover"]["thrust"] == pytest.approx(147.10, rel=1e-7)
+
+    records = len((out / "history.jsonl").read_text().splitlines())
+    assert cli.main(["optimize", str(_quiet_copy(tmp_path)), "--out", str(out), "--quiet", "--resume",
+                     "--maxiter", "400"]) == 0
+    assert len((out / "history.jsonl").read_text().splitlines()) >= records
+    capsys.readouterr()
+    heavier = _quiet_copy(tmp_path, **{"thrust_N = 147.10": "thrust_N = 150.0"})
+    assert cli.main(["optimize", str(heavier), "--out", str(out), "--quiet", "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot resume" in err and "different settings for ['points']" in err
+    assert cli.main(["optimize", str(heavier), "--out", str(tmp_path / "other"), "--method", "auglag"]) == 2
+    assert "--method: a multi-point study runs SLSQP only" in capsys.readouterr().err
+
+
+def test_a_point_without_thrust_reports_no_efficiency(problem):
+    """The baseline blade at 3500 rpm in cruise windmills (thrust and shaft power < 0): the
+    efficiency and figure of merit are undefined there and reported as None with the regime,
+    not as the 0 the optimizer's objective holds."""
+    x = problem.x_from_physical(problem.baseline_physical(rpms=[5000.0, 3500.0], collectives_rad=[0.0, 0.0]))
+    points = problem.evaluate(x, with_oaspl=False)["points"]
+    cruise = points["cruise"]
+    assert cruise["thrust"] < 0 and cruise["power"] < 0
+    assert cruise["regime"] == "no thrust" and cruise["efficiency"] is None and cruise["figure_of_merit"] is None
+    assert points["hover"]["regime"] == "propulsive" and 0.5 < points["hover"]["figure_of_merit"] < 1.0
+    assert problem.progress_report(x)["cruise.efficiency"] == 0.0
