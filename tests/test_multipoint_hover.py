@@ -101,28 +101,29 @@ def test_figure_of_merit_and_tip_mach_formulas():
     assert float(helical_tip_mach(733.038, 37.43234, R, 340.294)) == pytest.approx(0.6657, abs=1e-4)
 
 
-def test_stall_margin_rejects_the_reversed_flow_hover_root():
-    """At negative local pitch (baseline blade, collective -20 deg, 6390 rpm) the hover BEMT
-    takes a root with phi near 180 deg at the outer stations: positive thrust at negative
-    shaft power, a state no rotor reaches. The stall-margin row (KS max of |alpha|) sees it as
-    |alpha| near 180 deg, far beyond any limit, so an optimizer cannot exploit it; at -5 deg
-    the same blade is a normal hover rotor (|alpha| below 30 deg: the baseline's 47 deg hub twist
-    is stalled, which a 10 deg limit rejects too, continuously)."""
-    hover = OperatingPoint(name="hover", v_inf=0.0, rpm_bounds=(3000.0, 9000.0), initial_rpm=6390.0,
-                           collective_bounds_deg=(-25.0, 20.0), thrust_kind="equal", thrust_N=100.0,
-                           alpha_limit_deg=10.0)
-    settings = MultipointSettings(rotor=RotorConfig(), points=(hover,),
-                                  objective=Objective("figure_of_merit", (ObjectiveTerm("figure_of_merit", "hover"),)))
-    for collective_deg, reversed_flow in ((-20.0, True), (-5.0, False)):
-        p = jnp.asarray(baseline_physical(settings, collectives_rad=[np.deg2rad(collective_deg)]))
-        _, _, sol = point_solution(p, settings, 0)
-        alpha_ks = float(point_primary(p, settings, 0)[2])
-        phi_max = float(np.rad2deg(np.max(np.asarray(sol.phi))))
-        print(f"collective {collective_deg}: thrust {float(sol.thrust):.1f} N, power {float(sol.power):.0f} W, "
-              f"max phi {phi_max:.1f} deg, KS |alpha| {alpha_ks:.1f} deg")
-        if reversed_flow:
-            assert phi_max > 170 and float(sol.thrust) > 0 and float(sol.power) < 0
-            assert alpha_ks > 90
-        else:
-            assert phi_max < 90 and float(sol.power) > 0 and alpha_ks < 30
+@pytest.mark.parametrize("root_finder", ["jax", "native"])
+def test_negative_pitch_in_hover_pushes_air_up_and_still_takes_power(root_finder):
+    """At negative local pitch in hover (baseline blade, 6390 rpm, collective -20 and -30 deg:
+    the outer stations' theta < 0) CCBlade.jl searches Q2 = [-pi/2, 0) first: the flow goes up
+    through those stations, the thrust reverses, and the shaft still supplies power (still air
+    gives none: P > 0), within momentum theory's bound |T|^1.5 / (sqrt(2 rho A) P) < 1. (A
+    swapped hover search order once took roots near phi = 180 deg there: T > 0 at P < 0.)"""
+    from proprotor_jax.bemt import native
 
+    if root_finder == "native" and not native.available():
+        pytest.skip(f"native root finder: {native.unavailable_reason()}")
+    base = pj.rotor_from_design(pj.baseline_design())
+    omega = 6390.0 * np.pi / 30
+    for collective_deg in (-20.0, -30.0):
+        pitch = np.deg2rad(collective_deg)
+        sol = pj.bemt.solve(base, v_inf=0.0, omega=omega, pitch=pitch, root_finder=root_finder)
+        theta = np.asarray(base.twist) + pitch
+        phi = np.asarray(sol.phi)
+        bound = abs(float(sol.thrust)) ** 1.5 / (np.sqrt(2 * RHO * np.pi * R**2) * float(sol.power))
+        print(f"collective {collective_deg}: thrust {float(sol.thrust):.1f} N, power {float(sol.power):.0f} W, "
+              f"phi {np.rad2deg(phi.min()):.1f}..{np.rad2deg(phi.max()):.1f} deg, |T|^1.5/(sqrt(2 rho A) P) {bound:.3f}")
+        assert bool(np.all(sol.converged))
+        assert np.all(np.abs(phi) < np.pi / 2)  # no swirl in hover: the blade's own speed leads
+        assert np.all(phi[theta < 0] < 0)
+        assert float(sol.thrust) < 0 and float(sol.power) > 0
+        assert 0 < bound < 1

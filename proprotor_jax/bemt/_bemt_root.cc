@@ -219,7 +219,8 @@ struct Model {
 
 // root.search_plan: quadrant order per slot (-1 unused) and backward flags
 const int kNormal[4][4] = {{0, 1, 2, 3}, {1, 0, 3, 2}, {2, 3, 0, 1}, {3, 2, 1, 0}};
-const int kHover[4][4] = {{0, 1, -1, -1}, {1, 0, -1, -1}, {2, 3, -1, -1}, {3, 2, -1, -1}};
+// hover's case index is on (Vy, theta): (-, +) searches Q3, Q4 and (+, -) Q2, Q1 (CCBlade.jl)
+const int kHover[4][4] = {{0, 1, -1, -1}, {2, 3, -1, -1}, {1, 0, -1, -1}, {3, 2, -1, -1}};
 const int kParked[4][4] = {{0, 2, -1, -1}, {1, 3, -1, -1}, {2, 0, -1, -1}, {3, 1, -1, -1}};
 
 int case_index(bool first_pos, bool second_pos, bool first_neg, bool second_neg) {

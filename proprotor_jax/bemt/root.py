@@ -42,7 +42,9 @@ _QUADRANTS = np.array(
 )
 # quadrant search orders (indices into _QUADRANTS); -1 = unused slot
 _ORDER_NORMAL = np.array([[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]])
-_ORDER_HOVER = np.array([[0, 1, -1, -1], [1, 0, -1, -1], [2, 3, -1, -1], [3, 2, -1, -1]])
+# hover's case index is taken on (Vy, theta): (+, +) -> Q1, Q2; (-, +) -> Q3, Q4; (+, -) -> Q2, Q1;
+# (-, -) -> Q4, Q3 (CCBlade.jl's order for Vx = 0)
+_ORDER_HOVER = np.array([[0, 1, -1, -1], [2, 3, -1, -1], [1, 0, -1, -1], [3, 2, -1, -1]])
 _ORDER_PARKED = np.array([[0, 2, -1, -1], [1, 3, -1, -1], [2, 0, -1, -1], [3, 1, -1, -1]])
 
 
