@@ -34,6 +34,7 @@ MODULES = [
                                 "load_polar", "file_digest"]),
     ("proprotor_jax.problem", ["DesignProblem", "analyze", "case_air", "case_rotor", "case_settings", "design_from_scaled",
                                "load_initial_design", "design_from_result", "experiments_dir"]),
+    ("proprotor_jax.observer_sets", None),
     ("proprotor_jax.multipoint_config", None),
     ("proprotor_jax.multipoint", None),
     ("proprotor_jax.multipoint_run", None),

@@ -30,6 +30,7 @@ import tomllib
 import numpy as np
 
 from .atmosphere import isa_atmosphere
+from .observer_sets import observers_from_config
 from .settings import INCH, RotorConfig
 
 THRUST_KINDS = ("equal", "at_least")
@@ -355,7 +356,7 @@ SECTION_KEYS = {
 POINT_TYPES = {"name": str, "v_inf": float, "altitude_m": float, "density": float, "speed_of_sound": float,
                "viscosity": float, "rpm_bounds": list, "initial_rpm": float,
                "collective_bounds_deg": list, "initial_collective_deg": float, "thrust_kind": str,
-               "thrust_N": (float, str), "tip_mach_limit": float, "alpha_limit_deg": float, "observers": list,
+               "thrust_N": (float, str), "tip_mach_limit": float, "alpha_limit_deg": float, "observers": (list, dict),
                "observer_moves_with_rotor": bool, "oaspl_limit_db": float, "noise_ks_rho": float,
                "description": str}
 TERM_TYPES = {"kind": str, "point": str, "weight": float, "reference": float}
@@ -369,7 +370,7 @@ def _check_type(value, expected, key: str):
             return float(value)
         if kind is int and isinstance(value, int) and not isinstance(value, bool):
             return value
-        if kind in (str, bool, list) and isinstance(value, kind):
+        if kind in (str, bool, list, dict) and isinstance(value, kind):
             return value
     names = " or ".join(k.__name__ for k in kinds)
     raise ValueError(f"{key} must be a {names}, got {value!r}")
@@ -404,8 +405,8 @@ def _operating_point(table, k: int) -> OperatingPoint:
     for key in ("rpm_bounds", "collective_bounds_deg"):
         if key in values:
             values[key] = tuple(values[key])
-    if "observers" in values:
-        values["observers"] = tuple(tuple(o) if isinstance(o, list) else o for o in values["observers"])
+    if "observers" in values:  # a list or a set (arc, hemisphere, ground grid)
+        values["observers"] = observers_from_config(values["observers"], f"{where}.observers")
     try:
         return OperatingPoint(**values)
     except ValueError as exc:

@@ -41,6 +41,7 @@ from .geometry import (
     rpm_to_omega,
 )
 from .io.rotor_tables import camber_line, is_section_polar_file, section_polar
+from .observer_sets import observers_from_config
 from .sections import station_section
 from .validation import check_count
 
@@ -798,9 +799,12 @@ class CaseSettings:
         for key in ("rpm_bounds", "chord_bounds", "twist_bounds_deg", "observer"):
             if key in flat:
                 flat[key] = tuple(float(v) for v in flat[key])
-        if isinstance(flat.get("noise_observers"), list):  # TOML arrays -> hashable tuples
-            flat["noise_observers"] = tuple(tuple(o) if isinstance(o, list) else o
-                                            for o in flat["noise_observers"])
+        if flat.get("noise_observers") is not None:  # a list or a set (arc, hemisphere, grid)
+            try:
+                flat["noise_observers"] = observers_from_config(flat["noise_observers"],
+                                                                "acoustics.noise_observers")
+            except ValueError as exc:
+                raise ValueError(f"config {str(path)!r}: {exc}") from exc
         for key in ("initial_design", "reference_design"):
             design = flat.get(key)
             if isinstance(design, str) and design != "baseline":

@@ -8,25 +8,14 @@ study's operating range. Budget: ~30 s."""
 
 from __future__ import annotations
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import proprotor_jax as pj
 from proprotor_jax.multipoint import (
-    baseline_physical,
     figure_of_merit,
     helical_tip_mach,
-    point_primary,
-    point_solution,
 )
-from proprotor_jax.multipoint_config import (
-    MultipointSettings,
-    Objective,
-    ObjectiveTerm,
-    OperatingPoint,
-)
-from proprotor_jax.settings import RotorConfig
 
 R, R_HUB, B, RHO = 0.3048, 0.06096, 3, 1.225
 CHORD = 0.0381
