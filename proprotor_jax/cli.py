@@ -217,10 +217,23 @@ def _figures(args) -> int:
     if not path.is_file():
         raise ValueError(f"folder: no result.json in {str(out)!r}")
     record = json.loads(path.read_text())
-    prob = DesignProblem.from_config(args.config) if args.config else DesignProblem.from_case(record["case"])
     history = read_history(out / "history.jsonl") if (out / "history.jsonl").is_file() else []
+    if record.get("kind") == "multipoint":
+        return _multipoint_figures(args, out, record, history)
+    prob = DesignProblem.from_config(args.config) if args.config else DesignProblem.from_case(record["case"])
     _write_figures(prob, record["x"], history, record, record["method"], out)
     print(json.dumps({"figures": [str(out / "design.png"), str(out / "convergence.png")]}))
+    return 0
+
+
+def _multipoint_figures(args, out: pathlib.Path, record: dict, history: list) -> int:
+    from .multipoint import MultipointProblem
+    from .multipoint_run import write_figures
+
+    if not args.config:
+        raise ValueError(f"--config: {str(out)!r} holds a multi-point run; give its TOML config")
+    paths = write_figures(MultipointProblem.from_config(args.config), record["x"], history, record, out)
+    print(json.dumps({"figures": [str(p) for p in paths]}))
     return 0
 
 

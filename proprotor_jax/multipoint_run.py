@@ -93,8 +93,9 @@ def result_record(prob: MultipointProblem, res) -> dict:
             "blade": {k: v.tolist() for k, v in prob.blade_distributions(res.x).items()}}
 
 
-def write_figures(prob: MultipointProblem, res, record: dict, out: pathlib.Path) -> list:
-    """design.png and convergence.png in ``out``; returns their paths."""
+def write_figures(prob: MultipointProblem, x, history: list, record: dict, out: pathlib.Path) -> list:
+    """design.png (the blade at the start and at ``x``, the points' outputs of ``record``)
+    and convergence.png (``history``'s records) in ``out``; returns their paths."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -102,8 +103,8 @@ def write_figures(prob: MultipointProblem, res, record: dict, out: pathlib.Path)
 
     tip = prob.settings.rotor.tip_radius
     fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(14, 4))
-    for x, style, label in ((prob.initial_point(), "k--", "start"), (res.x, "C0-", "optimized")):
-        b = prob.blade_distributions(x)
+    for xk, style, label in ((prob.initial_point(), "k--", "start"), (x, "C0-", "optimized")):
+        b = prob.blade_distributions(np.asarray(xk))
         a1.plot(b["radii"] / tip, 1e3 * b["chord"], style, label=label)
         a2.plot(b["radii"] / tip, b["twist_deg"], style, label=label)
     a1.set(xlabel="r / R_tip", ylabel="chord [mm]")
@@ -124,12 +125,12 @@ def write_figures(prob: MultipointProblem, res, record: dict, out: pathlib.Path)
     paths = [out / "design.png", out / "convergence.png"]
     fig.savefig(paths[0], dpi=130)
     plt.close(fig)
-    it = [h["iteration"] for h in res.history]
+    it = [h["iteration"] for h in history]
     fig, (b1, b2) = plt.subplots(1, 2, figsize=(10, 3.6))
-    b1.plot(it, [h["objective"] for h in res.history], "o-", ms=3)
+    b1.plot(it, [h["objective"] for h in history], "o-", ms=3)
     b1.set(xlabel="iteration", ylabel="objective")
     for key in ("stationarity", "feasibility"):
-        b2.semilogy(it, [max(h[key], 1e-17) for h in res.history], "o-", ms=3, label=key)
+        b2.semilogy(it, [max(h[key], 1e-17) for h in history], "o-", ms=3, label=key)
     b2.set(xlabel="iteration", ylabel="KKT measure")
     b2.legend()
     for a in (b1, b2):
@@ -161,7 +162,7 @@ def optimize_multipoint_to_folder(settings: MultipointSettings, out, *, resume: 
     record = result_record(prob, res)
     record["total_wall_time_s"] = time.perf_counter() - t0
     (out / "result.json").write_text(json.dumps(record, indent=1) + "\n")
-    record["figures"] = [str(p) for p in write_figures(prob, res, record, out)]
+    record["figures"] = [str(p) for p in write_figures(prob, res.x, res.history, record, out)]
     return res, record
 
 

@@ -159,6 +159,12 @@ def test_cli_runs_a_multipoint_config_into_a_folder_and_guards_its_resume(proble
     assert "cannot resume" in err and "different settings for ['points']" in err
     assert cli.main(["optimize", str(heavier), "--out", str(tmp_path / "other"), "--method", "auglag"]) == 2
     assert "--method: a multi-point study runs SLSQP only" in capsys.readouterr().err
+    # the figures are redrawn from the folder and the config
+    (out / "design.png").unlink()
+    assert cli.main(["figures", str(out)]) == 2
+    assert "--config:" in capsys.readouterr().err
+    assert cli.main(["figures", str(out), "--config", str(_quiet_copy(tmp_path))]) == 0
+    assert (out / "design.png").is_file()
 
 
 def test_a_point_without_thrust_reports_no_efficiency(problem):
