@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from proprotor_jax.problem import experiments_dir
+from proprotor_jax.settings import CaseSettings
 from proprotor_jax.sweeps import SweepSpec, physical_bounds, run_sweep, worker_environment
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -68,6 +69,20 @@ def test_bad_combine_and_base(tmp_path):
     missing.write_text('[sweep]\nbase = "nowhere.toml"\n[starts]\nrandom = 1\n')
     with pytest.raises(ValueError, match="sweep.base"):
         SweepSpec.from_toml(missing)
+
+
+def test_shipped_lattice_sweep_is_cases_2_and_3():
+    """experiments/sweeps/lattice_cases_2_3.toml: case 2's problem with case 2's and case 3's
+    warm starts and reference designs, zipped into two tasks named by the design files."""
+    experiments = pathlib.Path(__file__).resolve().parents[1] / "experiments"
+    spec = SweepSpec.from_toml(experiments / "sweeps" / "lattice_cases_2_3.toml")
+    tasks = spec.tasks()
+    assert [t.name for t in tasks] == ["t000_initial_design-case2_20_uniform_strips_reference_design-baseline",
+                                       "t001_initial_design-case3_20_uniform_strips_reference_design-case1"]
+    case3 = CaseSettings.from_toml(experiments / "case3.toml")
+    assert dict(tasks[1].overrides) == {"initial_design": case3.initial_design,
+                                        "reference_design": case3.reference_design}
+    assert spec.base == str(experiments / "case2.toml")
 
 
 def test_tasks_grid_zip_and_seeded_starts(tmp_path):

@@ -191,7 +191,7 @@ class SweepSpec:
             varied = tuple(zip(keys, combo))
             for j, x0 in enumerate(starts):
                 index = len(tasks)
-                parts = [f"t{index:03d}"] + [f"{k}-{_label(v)}" for k, v in varied]
+                parts = [f"t{index:03d}"] + [f"{k}-{_label(v, k in PATH_FIELDS)}" for k, v in varied]
                 if self.starts is not None:
                     parts.append(f"start{j}")
                 tasks.append(SweepTask(index=index, name=_safe("_".join(parts)),
@@ -301,7 +301,12 @@ def _read_starts(table: dict, where: str, num_variables: int) -> StartPoints:
                        include_initial=include, num_variables=num_variables)
 
 
-def _label(value) -> str:
+def _label(value, is_path: bool = False) -> str:
+    """A value as it appears in a task's name; a design file by its name (a results folder's
+    result.json by its folder: "case1"), not its whole path."""
+    if is_path and isinstance(value, str) and value != "baseline":
+        path = pathlib.Path(value)
+        return path.parent.name if path.name == "result.json" else path.stem
     if isinstance(value, tuple):
         return "-".join(_label(v) for v in value)
     if isinstance(value, float):
