@@ -86,12 +86,14 @@ def _optimize(args) -> int:
 
 def _optimize_multipoint(args) -> int:
     """``optimize`` of a config with [[operating_point]] tables (proprotor_jax.multipoint_run)."""
-    from .multipoint_run import optimize_config_to_folder
+    from .multipoint_config import read_multipoint_config
+    from .multipoint_run import optimize_multipoint_to_folder
 
-    if args.method not in (None, "slsqp"):
-        raise ValueError(f"--method: a multi-point study runs SLSQP only, got {args.method!r}")
-    res, record = optimize_config_to_folder(args.config, args.out, resume=args.resume,
-                                            maxiter=args.maxiter, progress=not args.quiet)
+    settings = read_multipoint_config(args.config)
+    if args.method:
+        settings = settings.replace(method=args.method)
+    res, record = optimize_multipoint_to_folder(settings, args.out, resume=args.resume,
+                                                maxiter=args.maxiter, progress=not args.quiet)
     print(json.dumps({
         "case": record["case"], "success": res.success, "result": res.result, "iterations": res.iterations,
         "points": {name: {k: p[k] for k in ("rpm", "thrust", "efficiency", "figure_of_merit")}

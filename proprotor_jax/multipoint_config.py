@@ -254,7 +254,8 @@ class MultipointSettings:
         ks_rho: KS parameter on the normalized curvatures; ks_side "conservative" or "permissive"
             (as in :class:`~proprotor_jax.settings.CaseSettings`).
         mach_correction: Prandtl-Glauert in the BEMT.
-        method, maxiter, stationarity_tol, feasibility_tol: the optimizer's options.
+        method ("slsqp" or "auglag"), maxiter, stationarity_tol, feasibility_tol: the
+            optimizer's options.
 
     Raises ValueError naming the key: bounds crossed, duplicate point names, an objective
     term naming a missing point, efficiency at a hover point, an observer inside the disk.
@@ -295,8 +296,8 @@ class MultipointSettings:
         if self.ks_side not in ("conservative", "permissive"):
             raise ValueError(f"ks_side must be 'conservative' or 'permissive', got {self.ks_side!r}")
         _check_positive(self.ks_rho, "ks_rho")
-        if self.method != "slsqp":
-            raise ValueError(f"method must be 'slsqp', got {self.method!r}")
+        if self.method not in ("slsqp", "auglag"):
+            raise ValueError(f"method must be 'slsqp' or 'auglag', got {self.method!r}")
         _check_positive(self.stationarity_tol, "stationarity_tol")
         _check_positive(self.feasibility_tol, "feasibility_tol")
         self._check_points()

@@ -20,11 +20,11 @@ import tomllib
 import numpy as np
 
 from .multipoint import MultipointProblem
-from .multipoint_config import MultipointSettings, read_multipoint_config
+from .multipoint_config import MultipointSettings
 from .settings import file_digest, json_compatible
 
 #: settings that change neither the problem nor its history: labels and the optimizer's
-#: iteration limit and method (a resumed run may raise the limit)
+#: iteration limit and method (a resumed run may raise the limit or switch the method)
 RESUMABLE_CHANGES = ("name", "description", "maxiter", "method")
 
 
@@ -81,7 +81,7 @@ def result_record(prob: MultipointProblem, res) -> dict:
     """result.json of a finished run: outcome, KKT measures, counts, the design vector and
     every point's outputs at the optimum and at the baseline start."""
     return {"case": prob.settings.name, "description": prob.settings.description, "model": "bemt",
-            "kind": "multipoint", "success": bool(res.success), "result": res.result, "message": res.message,
+            "kind": "multipoint", "method": res.method, "success": bool(res.success), "result": res.result, "message": res.message,
             "stationarity": res.kkt["stationarity"], "feasibility": res.kkt["feasibility"],
             "complementarity": res.kkt["complementarity"], "iterations": res.iterations,
             "function_evaluations": res.function_evaluations,
@@ -143,11 +143,13 @@ def write_figures(prob: MultipointProblem, x, history: list, record: dict, out: 
 
 def optimize_multipoint_to_folder(settings: MultipointSettings, out, *, resume: bool = False,
                                   maxiter: int | None = None, progress: bool = True):
-    """Optimize the multi-point study ``settings`` (SLSQP with its KKT check, from the
-    config's start) into folder ``out``; returns ``(result, record)``. ``resume`` continues
-    from the last record of ``out/history.jsonl``; ``maxiter`` overrides the config's limit.
-    ValueError (before any compilation) when ``out`` holds a history of other settings."""
-    from .optimizers import SLSQP, optimize
+    """Optimize the multi-point study ``settings`` (its method, "slsqp" or "auglag", with the
+    KKT check, from the config's start) into folder ``out``; returns ``(result, record)``.
+    ``resume`` continues from the last record of ``out/history.jsonl``; ``maxiter``
+    overrides the config's limit. ValueError (before any compilation) when ``out`` holds a
+    history of other settings."""
+    from .optimizers import optimize
+    from .optimizers.options import solver_from_method
 
     t0 = time.perf_counter()
     out = pathlib.Path(out)
@@ -156,8 +158,9 @@ def optimize_multipoint_to_folder(settings: MultipointSettings, out, *, resume: 
     prob = MultipointProblem(settings)
     print(f"{settings.name}: multi-point BEMT, points {[p.name for p in settings.points]}, "
           f"constraints {list(prob.constraint_names)}", file=sys.stderr)
-    solver = SLSQP(maxiter=settings.maxiter if maxiter is None else maxiter,
-                   stationarity_tol=settings.stationarity_tol, feasibility_tol=settings.feasibility_tol)
+    solver = solver_from_method(settings.method, maxiter=settings.maxiter if maxiter is None else maxiter,
+                                stationarity_tol=settings.stationarity_tol,
+                                feasibility_tol=settings.feasibility_tol)
     res = optimize(prob, solver, history_path=out / "history.jsonl", resume=resume, progress=progress)
     record = result_record(prob, res)
     record["total_wall_time_s"] = time.perf_counter() - t0
@@ -166,10 +169,5 @@ def optimize_multipoint_to_folder(settings: MultipointSettings, out, *, resume: 
     return res, record
 
 
-def optimize_config_to_folder(path, out, **options):
-    """:func:`optimize_multipoint_to_folder` of the config at ``path``."""
-    return optimize_multipoint_to_folder(read_multipoint_config(path), out, **options)
-
-
-__all__ = ["is_multipoint_config", "optimize_config_to_folder", "optimize_multipoint_to_folder",
+__all__ = ["is_multipoint_config", "optimize_multipoint_to_folder",
            "settings_record", "check_resumable", "result_record", "write_figures"]

@@ -132,7 +132,8 @@ def test_cli_runs_a_multipoint_config_into_a_folder_and_guards_its_resume(proble
     """``proprotor-jax optimize`` of a config with [[operating_point]] tables: converged from
     the baseline at the committed w = 0.5 front point (reached there from another start, the
     w = 0.6 optimum); the files written; a resume with another iteration limit continues, one
-    under another hover thrust is refused before anything runs."""
+    under another hover thrust is refused before anything runs; the augmented Lagrangian
+    reaches the same optimum; the figures are redrawn from the folder."""
     from proprotor_jax import cli
 
     out = tmp_path / "run"
@@ -157,8 +158,15 @@ def test_cli_runs_a_multipoint_config_into_a_folder_and_guards_its_resume(proble
     assert cli.main(["optimize", str(heavier), "--out", str(out), "--quiet", "--resume"]) == 2
     err = capsys.readouterr().err
     assert "cannot resume" in err and "different settings for ['points']" in err
-    assert cli.main(["optimize", str(heavier), "--out", str(tmp_path / "other"), "--method", "auglag"]) == 2
-    assert "--method: a multi-point study runs SLSQP only" in capsys.readouterr().err
+    # the augmented Lagrangian (--method auglag) reaches the same optimum
+    other = tmp_path / "auglag"
+    assert cli.main(["optimize", str(_quiet_copy(tmp_path)), "--out", str(other), "--method", "auglag",
+                     "--quiet"]) == 0
+    by_auglag = json.loads((other / "result.json").read_text())
+    assert by_auglag["method"] == "auglag" and by_auglag["result"] == "converged"
+    for point, key in (("hover", "figure_of_merit"), ("cruise", "efficiency")):
+        assert by_auglag["final"]["points"][point][key] == pytest.approx(record["final"]["points"][point][key],
+                                                                         abs=1e-6)
     # the figures are redrawn from the folder and the config
     (out / "design.png").unlink()
     assert cli.main(["figures", str(out)]) == 2
