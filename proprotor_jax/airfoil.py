@@ -385,7 +385,6 @@ def naca4_mean_line(designation: str, num_points: int = CAMBER_POINTS) -> np.nda
     return np.where(x < p, front, back)
 
 
-
 # ---- one polar per station ----------------------------------------------------------------
 # A rotor may carry one Polar per station (blended sections). Looking each station up in its
 # own call would copy the lookup's graph once per station into every traced program (compile
