@@ -40,16 +40,24 @@ def _make(num_stations, revs, spr, wing=None, **numerics):
     return f
 
 
-def _check(f, rtol, steps):
+#: directions of the FD step studies (scaled by |x0|): every variable at once along a seeded
+#: random direction, and single variables of each kind
+DIRECTIONS = {"rpm": np.eye(13)[0], "chord_cp[2]": np.eye(13)[3], "twist_cp[4]": np.eye(13)[11],
+              "all 13": np.random.default_rng(7).normal(size=13)}
+#: the variants of the base path (wing, strip spacing, smoothed convection) check the rpm and the
+#: random direction through all 13 variables: the single chord and twist entries add nothing the
+#: base test does not check, at 6 more forward runs each
+VARIANT_DIRECTIONS = ("rpm", "all 13")
+
+
+def _check(f, rtol, steps, directions=tuple(DIRECTIONS)):
     x0 = np.concatenate([[float(BASE.omega)], CHORD, np.asarray(BASE.twist_cp)])
     fj = jax.jit(f)
     vjp = jax.jit(lambda x, ct: jax.vjp(f, x)[1](ct)[0])
     grads = [np.asarray(vjp(jnp.asarray(x0), jnp.asarray(ct))) for ct in ([1.0, 0.0], [0.0, 1.0])]
     scale = np.abs(x0)
-    dirs = {"rpm": np.eye(13)[0], "chord_cp[2]": np.eye(13)[3], "twist_cp[4]": np.eye(13)[11],
-            "all 13": np.random.default_rng(7).normal(size=13)}
-    for name, d in dirs.items():
-        d = d * scale
+    for name in directions:
+        d = DIRECTIONS[name] * scale
         exact = np.array([g @ d for g in grads])
         study = central_difference_study(fj, x0, d, steps=steps)
         assert_gradient_matches(exact, study, rtol=rtol, label=f"thrust/torque along {name}")
@@ -68,7 +76,7 @@ def test_gradients_coarse_free_wake_with_wing():
     """Case 6's path: rotor and wing solved together (no blade symmetry, wing wake, coupling
     blocks per step)."""
     _check(_make(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, wing=_case6_wing()), 1e-5,
-           (1e-4, 1e-5, 1e-6))
+           (1e-4, 1e-5, 1e-6), VARIANT_DIRECTIONS)
 
 
 def _make_oaspl(num_stations, revs, spr, wing=None, **numerics):
@@ -87,13 +95,13 @@ def _make_oaspl(num_stations, revs, spr, wing=None, **numerics):
     return f
 
 
-def _check_oaspl(f, rtol, steps):
+def _check_oaspl(f, rtol, steps, directions=("rpm", "chord_cp[2]", "twist_cp[4]")):
     x0 = np.concatenate([[float(BASE.omega)], CHORD, np.asarray(BASE.twist_cp)])
     fj = jax.jit(f)
     grad = np.asarray(jax.jit(jax.grad(f))(jnp.asarray(x0)))
     scale = np.abs(x0)
-    for name, k in (("rpm", 0), ("chord_cp[2]", 3), ("twist_cp[4]", 11)):
-        d = np.eye(13)[k] * scale
+    for name in directions:
+        d = DIRECTIONS[name] * scale
         study = central_difference_study(fj, x0, d, steps=steps)
         assert_gradient_matches(grad @ d, study, rtol=rtol, label=f"last-revolution OASPL along {name}")
 
@@ -108,7 +116,7 @@ def test_oaspl_gradient_coarse_free_wake_with_wing(wake_velocity):
     and (slow: the acoustic chain after the loads is the same, and the full convection's
     gradients with the wing are checked on thrust and torque above) the full convection."""
     _check_oaspl(_make_oaspl(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, wing=_case6_wing(),
-                             wake_velocity=wake_velocity), 1e-5, (1e-4, 1e-5, 1e-6))
+                             wake_velocity=wake_velocity), 1e-5, (1e-4, 1e-5, 1e-6), VARIANT_DIRECTIONS)
 
 
 @pytest.mark.slow
@@ -120,13 +128,13 @@ def test_gradients_coarse_free_wake_tip_clustered_strips():
     # strips clustered at the tip, one per station: chord and twist reach the strips by linear
     # interpolation between stations and the loads return to the stations by overlap
     _check(_make(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, span_spacing="tip_cosine",
-                 span_strips=6), 1e-5, (1e-4, 1e-5, 1e-6))
+                 span_strips=6), 1e-5, (1e-4, 1e-5, 1e-6), VARIANT_DIRECTIONS)
 
 
 def test_gradients_coarse_free_wake_smoothed_convection():
     # the free wake convected in a smoothed field (convection_core_radius), loads with the own cores
     _check(_make(6, 1, 8, wake_chunks=1, initial_wake_revolutions=0.5, span_spacing="tip_cosine",
-                 span_strips=6, convection_core_radius=0.003), 1e-5, (1e-4, 1e-5, 1e-6))
+                 span_strips=6, convection_core_radius=0.003), 1e-5, (1e-4, 1e-5, 1e-6), VARIANT_DIRECTIONS)
 
 
 @pytest.mark.slow
