@@ -51,7 +51,7 @@ def test_non_editable_install_runs_a_copied_config(tmp_path):
     (pathlib.Path(purelib) / "test_dependencies.pth").write_text("\n".join(deps) + "\n")
     # offline first: the dependencies' setuptools builds the wheel where it can (setuptools
     # >= 70.1, or with the wheel package); else pip's isolated build, which fetches
-    # setuptools >= 68 and wheel from the package index (pyproject.toml's build-system)
+    # setuptools >= 77 and wheel from the package index (pyproject.toml's build-system)
     pip = [str(python), "-m", "pip", "install", "--no-deps", "--quiet", "--disable-pip-version-check"]
     errors = []
     for extra in (["--no-build-isolation", "--no-index"], []):
