@@ -31,21 +31,52 @@ def thin_airfoil_rotor(twist, num_stations=60):
                     tip_radius=R, num_blades=B, polar=polar)
 
 
+def swirl_momentum_figure_of_merit(inflow_ratio: float) -> float:
+    """FM of a drag-free annulus R_hub..R at uniform inflow ratio lambda = u / (Omega R), swirl
+    included (Glauert's momentum theory, no blade elements): a'(1 - a') = lambda^2 / x^2,
+    dT ~ x lambda^2, dP ~ x lambda^3 / (1 - a'), FM on the full disk area."""
+    x = np.linspace(R_HUB / R, 1.0, 20001)
+    swirl = 0.5 * (1.0 - np.sqrt(1.0 - 4.0 * inflow_ratio**2 / x**2))
+    thrust = np.trapezoid(x * inflow_ratio**2, x)  # in units of 4 pi rho R^2 (Omega R)^2
+    power = np.trapezoid(x * inflow_ratio**3 / (1.0 - swirl), x)  # 4 pi rho R^2 (Omega R)^3
+    return float((4 * np.pi) ** 1.5 * thrust**1.5 / (np.sqrt(2 * np.pi) * 4 * np.pi * power))
+
+
 def test_ideal_twist_rotor_reaches_momentum_theory_figure_of_merit():
-    """theta = theta_tip R / r gives uniform inflow; no drag, no tip loss: the only losses are
-    swirl and the non-uniform edge of the discretization, each well below 1 %."""
+    """theta = theta_tip R / r gives nearly uniform inflow; no drag, no tip loss: the losses are
+    swirl (about 0.8 % at this inflow, Glauert's momentum theory) and the trapezoid's zero load
+    at the hub and tip stations (about 0.4 % at 60 stations)."""
     rotor = thin_airfoil_rotor(lambda x: np.deg2rad(4.0) / x)
     sol = pj.bemt.solve(rotor, v_inf=0.0, omega=500.0, tip_loss=False, iterations=100)
     assert bool(np.all(sol.converged))
     fm = float(figure_of_merit(sol.thrust, sol.power, RHO, np.pi * R**2))
-    ideal = np.sqrt(1.0 - (R_HUB / R) ** 2)
+    no_swirl = np.sqrt(1.0 - (R_HUB / R) ** 2)
+    # the inflow of the same thrust on the annulus, uniform: T = 2 rho A_annulus u^2
+    annulus = np.pi * (R**2 - R_HUB**2)
+    inflow = np.sqrt(float(sol.thrust) / (2 * RHO * annulus)) / (500.0 * R)
+    with_swirl = swirl_momentum_figure_of_merit(inflow)
     x = np.asarray(rotor.radii) / R
-    lam = x * np.tan(np.asarray(sol.phi))  # inflow ratio u / (Omega R)
-    print(f"ideal-twist rotor: FM {fm:.5f}, momentum theory {ideal:.5f}; inflow spread "
-          f"{lam.min():.5f}..{lam.max():.5f}")
-    assert fm == pytest.approx(ideal, rel=1e-2)
-    assert fm < ideal  # swirl costs power
+    lam = x * np.tan(np.asarray(sol.phi))  # u / (Omega R (1 - a'))
+    print(f"ideal-twist rotor: FM {fm:.5f}; momentum theory {with_swirl:.5f} with swirl, "
+          f"{no_swirl:.5f} without; inflow spread {lam.min():.5f}..{lam.max():.5f}")
+    assert fm == pytest.approx(with_swirl, rel=5e-3)
+    assert fm < with_swirl < no_swirl - 5e-3  # swirl costs power, and the BEMT charges it
     assert lam.max() / lam.min() - 1 < 0.03  # uniform inflow
+
+
+def test_hover_is_the_limit_of_slow_climb():
+    """The hover branch (V = 0: R = sign(phi) - k, swirl from k') gives the loads of the
+    general branch at V -> 0+ (R = sin phi / (1 + a) - (V / Vy) cos phi / (1 - a'), a different
+    formula): thrust and torque agree to the O(V / u) of the climb speed."""
+    rotor = thin_airfoil_rotor(lambda x: np.deg2rad(12.0 - 6.0 * x))
+    hover = pj.bemt.solve(rotor, v_inf=0.0, omega=500.0, iterations=100)
+    for v_inf in (1e-3, 1e-2):
+        climb = pj.bemt.solve(rotor, v_inf=v_inf, omega=500.0, iterations=100)
+        u = float(np.max(np.asarray(climb.u)))
+        tol = 3 * v_inf / u
+        assert float(hover.thrust) == pytest.approx(float(climb.thrust), rel=tol)
+        assert float(hover.torque) == pytest.approx(float(climb.torque), rel=tol)
+        np.testing.assert_allclose(np.asarray(hover.v), np.asarray(climb.v), rtol=tol, atol=1e-9)
 
 
 @pytest.mark.parametrize("theta_of_x", [lambda x: np.deg2rad(4.0) / x, lambda x: np.deg2rad(12.0 - 6.0 * x)],

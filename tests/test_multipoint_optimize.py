@@ -1,7 +1,7 @@
 """The multi-point problem under the existing optimizer machinery: it satisfies the
 OptimizationProblem protocol, SLSQP converges on it to the KKT tolerances, and a run stopped
 early and resumed from its history ends at the uninterrupted run's optimum. The committed
-study's config (experiments/multipoint/hover_cruise.toml, w = 0.5) without its observers.
+study's config (experiments/multipoint/hover_cruise.toml, w = 0.6) without its observers.
 Budget: ~1.5 min (one compilation; the runs take seconds).
 
 (A 10-station blade was tried first: SLSQP did not converge on it within 400 iterations; its
@@ -53,7 +53,7 @@ def test_slsqp_converges_and_a_resumed_run_reaches_the_same_optimum(problem, tmp
     assert full.kkt["stationarity"] <= 1e-6 and full.kkt["feasibility"] <= 1e-8
     assert e["points"]["hover"]["thrust"] == pytest.approx(147.10, rel=1e-7)
     assert e["points"]["cruise"]["thrust"] == pytest.approx(problem.thrust_required["cruise"], rel=1e-7)
-    # both terms improve on the baseline blade's (FM 0.685 at 147.1 N, eta 0.796)
+    # both terms improve on the baseline blade's (FM 0.673 at 147.1 N, eta 0.796)
     assert e["points"]["hover"]["figure_of_merit"] > 0.75 and e["points"]["cruise"]["efficiency"] > 0.81
 
     history = tmp_path / "history.jsonl"
@@ -130,8 +130,8 @@ def _quiet_copy(tmp_path, **replace):
 
 def test_cli_runs_a_multipoint_config_into_a_folder_and_guards_its_resume(problem, tmp_path, capsys):
     """``proprotor-jax optimize`` of a config with [[operating_point]] tables: converged from
-    the baseline at the committed w = 0.5 front point (reached there from another start, the
-    w = 0.6 optimum); the files written; a resume with another iteration limit continues, one
+    the baseline at the committed w = 0.6 front point (reached there from another start, the
+    w = 0.7 optimum); the files written; a resume with another iteration limit continues, one
     under another hover thrust is refused before anything runs; the augmented Lagrangian
     reaches the same optimum; the figures are redrawn from the folder."""
     from proprotor_jax import cli
@@ -142,7 +142,7 @@ def test_cli_runs_a_multipoint_config_into_a_folder_and_guards_its_resume(proble
                                                 "convergence.png"}
     record = json.loads((out / "result.json").read_text())
     assert record["result"] == "converged" and record["stationarity"] <= 1e-6 and record["feasibility"] <= 1e-8
-    committed = json.loads((STUDY.parents[1] / "results" / "multipoint_bemt" / "w_0.50" / "result.json").read_text())
+    committed = json.loads((STUDY.parents[1] / "results" / "multipoint_bemt" / "w_0.60" / "result.json").read_text())
     for point, key in (("hover", "figure_of_merit"), ("cruise", "efficiency")):
         assert record["final"]["points"][point][key] == pytest.approx(committed["final"]["points"][point][key], abs=1e-6)
     assert record["final"]["points"]["hover"]["regime"] == "propulsive"

@@ -122,10 +122,10 @@ def test_bemt_chain_against_the_dji9443_at_5400_rpm():
     bands, (oaspl, dba), tones = band_errors(total), overall_errors(total), tone_errors(hist)
     report("BEMT chain", bands, oaspl, dba, tones)
     assert np.all(np.abs(tones[0]) < 2.0)
-    assert np.all(np.abs(tones[1]) < 11.0)  # goal 3 dB missed: -10.4 .. +3.3 today
-    assert np.all((bands < -7.0) & (bands > -29.0))  # goal 5 dB missed: -26.8 .. -8.4 today
-    assert np.all((oaspl < -2.0) & (oaspl > -13.0))  # goal 2 dB missed: -11.4 .. -3.2 today
-    assert np.all((dba < -6.0) & (dba > -13.5))  # goal 2 dB missed: -11.7 .. -7.3 today
+    assert np.all(np.abs(tones[1]) < 11.0)  # goal 3 dB missed: -10.7 .. +3.2 today
+    assert np.all((bands < -7.0) & (bands > -29.0))  # goal 5 dB missed: -26.8 .. -8.8 today
+    assert np.all((oaspl < -2.0) & (oaspl > -13.0))  # goal 2 dB missed: -11.7 .. -3.6 today
+    assert np.all((dba < -6.0) & (dba > -13.5))  # goal 2 dB missed: -12.0 .. -7.6 today
     # FLOWUnsteady's run_noise_bpm input: alpha* = twist, W = Omega r, chord in the rotor plane
     pitch = ac.BladeSections(
         rotor.radii,

@@ -71,12 +71,13 @@ def test_rotor_tables_bad_input(tmp_path):
 
 def test_dji9443_bemt_thrust_coefficient():
     """BEMT, 30 stations, Prandtl tip and hub loss: measured C_T 0.072 +- 0.0018 at 5400 rpm.
-    Today +9 % (0.0783); asserted within 12 %."""
+    Today +3.2 % (0.0743; +9 % while the hover branch dropped the swirl); asserted within 5 %
+    (the issue's goal is 3 %)."""
     rotor, _ = read_rotor_tables(GEOMETRY / "DJI9443.csv").rotor(30)
     sol = pj.bemt.solve(rotor, v_inf=0.0, omega=5400 * 2 * np.pi / 60, air=DJI_AIR)
     ct = float(sol.thrust) / (float(DJI_AIR.density) * 90.0**2 * 0.24**4)
     print(f"DJI 9443 5400 rpm: BEMT C_T {ct:.4f} (measured 0.072, {ct / 0.072 - 1:+.1%})")
-    assert ct == pytest.approx(0.072, rel=0.12)
+    assert ct == pytest.approx(0.072, rel=0.05)
 
 
 @pytest.mark.slow

@@ -13,7 +13,9 @@ Vy (in plane) the uninduced inflow components [m/s]:
     (Vx < 0: k' -> -k')  a' = k' / (1 + k'),
     R = sin phi / (1 + a) - (Vx / Vy) cos phi / (1 - a').
 
-Hover (|Vx| <= 1e-6) uses R = sign(phi) - k, parked (|Vy| <= 1e-6) R = sign(Vx) + k'.
+Hover (|Vx| <= 1e-6) uses R = sign(phi) - k with the swirl a' = k' / (1 + k') kept in the
+outputs (CCBlade.jl drops it; the Vx -> 0+ limit keeps it), parked (|Vy| <= 1e-6)
+R = sign(Vx) + k'.
 Singular states (|k - 1| or |k' + 1| <= 1e-6) return R = 1, as CCBlade does.
 
 Turbine convention (``turbine=True``): the airfoil is looked up mirrored (cl = -cl(-alpha)) and
@@ -178,20 +180,34 @@ def _normal_inductions(sec: _Section, normal):
     return a_n, ap_n, res_n
 
 
+def _hover_swirl(sec: _Section):
+    """The swirl factor a' = k' / (1 + k') of a hovering station (|Vx| <= ZERO_SPEED), 0 at the
+    singular state |k' + 1| <= SINGULAR.
+
+    CCBlade.jl's hover branch drops the swirl (v = 0); its Vx -> 0+ limit keeps it, and the
+    axial balance R = sign(phi) - k, which fixes phi, holds with or without it (W = u / sin phi).
+    Keeping a' makes the hover loads the limit of the climbing ones: W = Vy (1 - a') / cos phi.
+    """
+    sing = jnp.abs(sec.kp + 1.0) <= SINGULAR
+    return jnp.where(sing, 0.0, sec.kp / _safe(~sing, 1.0 + sec.kp))
+
+
 def _station_outputs(sec: _Section, air: Atmosphere, a_n, ap_n, hover, parked, turbine: bool):
     """The station outputs of :func:`evaluate` (a dict; see there) at a root."""
     phi, sphi, cphi, vx, vy = sec.phi, sec.sphi, sec.cphi, sec.vx, sec.vy
     cn, ct, F, sigma = sec.cn, sec.ct, sec.F, sec.sigma
     normal = ~(hover | parked)
     zero = jnp.zeros_like(phi)
+    ap_h = _hover_swirl(sec)
     a = jnp.where(normal, a_n, zero)
-    ap = jnp.where(normal, ap_n, zero)
-    # hover: u = sign(phi) sigma' cn / (4 F sin phi cos phi) Vy (= sign(phi) k' cn/ct Vy);
+    ap = jnp.where(normal, ap_n, jnp.where(hover, ap_h, zero))
+    # hover: u = sign(phi) sigma' cn / (4 F sin phi cos phi) Vy (1 - a') (= tan phi Vy (1 - a')
+    # at the root, where sign(phi) k = 1), the Vx -> 0+ limit of a Vx with the swirl kept;
     # parked: v = sigma' ct / (4 F sin^2 phi) |Vx| (= k ct/cn |Vx|), written without 0/0
-    u_h = jnp.sign(phi) * cn * sigma / (4.0 * F * sphi * cphi) * vy
+    u_h = jnp.sign(phi) * cn * sigma / (4.0 * F * sphi * cphi) * vy * (1.0 - ap_h)
     v_p = ct * sigma / (4.0 * F * sphi * sphi) * jnp.abs(vx)
     u = jnp.where(hover, u_h, jnp.where(parked, zero, a_n * vx))
-    v = jnp.where(hover, zero, jnp.where(parked, v_p, ap_n * vy))
+    v = jnp.where(hover, ap_h * vy, jnp.where(parked, v_p, ap_n * vy))
     w2 = (vx + u) ** 2 + (vy - v) ** 2
     W = _sqrt0(w2)
     q = 0.5 * air.density * w2
