@@ -38,6 +38,7 @@ MODULES = [
     ("proprotor_jax.multipoint_config", None),
     ("proprotor_jax.multipoint", None),
     ("proprotor_jax.multipoint_run", None),
+    ("proprotor_jax.resume_guard", None),
     ("proprotor_jax.optimizers", None),
     ("proprotor_jax.openmdao", None),
     ("proprotor_jax.sweeps", None),

@@ -21,6 +21,7 @@ import numpy as np
 
 from .multipoint import MultipointProblem
 from .multipoint_config import MultipointSettings
+from .resume_guard import refuse_changed_settings
 from .settings import file_digest, json_compatible
 
 #: settings that change neither the problem nor its history: labels and the optimizer's
@@ -68,12 +69,8 @@ def check_resumable(settings: MultipointSettings, path: pathlib.Path, resume: bo
     first refuse (ValueError naming the changed keys) when it was written for another problem."""
     current = settings_record(settings)
     if resume and path.is_file():
-        stored, now = _problem_part(json.loads(path.read_text())), _problem_part(current)
-        changed = sorted(k for k in set(stored) | set(now) if stored.get(k) != now.get(k))
-        if changed:
-            raise ValueError(f"config: cannot resume {str(path.parent)!r}: its history was written "
-                             f"with different settings for {changed}; move the folder aside or "
-                             f"restore the config")
+        refuse_changed_settings(_problem_part(json.loads(path.read_text())), _problem_part(current),
+                                path.parent)
     path.write_text(json.dumps(current, indent=2) + "\n")
 
 

@@ -99,8 +99,8 @@ def test_resume_check_survives_a_moved_checkout(tmp_path):
     import dataclasses
     import shutil
 
-    from proprotor_jax.cli import _check_resumed_settings
     from proprotor_jax.problem import case_settings
+    from proprotor_jax.resume_guard import record_case_settings
 
     base = case_settings("case1")
     for checkout in ("a", "b"):
@@ -109,22 +109,22 @@ def test_resume_check_survives_a_moved_checkout(tmp_path):
     settings_a = dataclasses.replace(base, initial_design=str(source_a))
     stored = tmp_path / "a" / "results" / "run" / "settings.json"
     stored.parent.mkdir()
-    _check_resumed_settings(settings_a, stored, resume=False)
+    record_case_settings(settings_a, stored, resume=False)
     assert json.loads(stored.read_text())["initial_design"] == "../start/result.json"
 
     shutil.copytree(tmp_path / "a" / "results" / "run", tmp_path / "b" / "results" / "run")
     moved = tmp_path / "b" / "results" / "run" / "settings.json"
     settings_b = dataclasses.replace(base, initial_design=str(tmp_path / "b" / "results" / "start" / "result.json"))
-    _check_resumed_settings(settings_b, moved, resume=True)  # same problem, moved checkout
+    record_case_settings(settings_b, moved, resume=True)  # same problem, moved checkout
     # a history written before a setting existed resumes when the setting keeps its default
     older = json.loads(moved.read_text())
     del older["wake_velocity"]
     moved.write_text(json.dumps(older))
-    _check_resumed_settings(settings_b, moved, resume=True)
+    record_case_settings(settings_b, moved, resume=True)
     assert json.loads(moved.read_text())["wake_velocity"] == "full"
     moved.write_text(json.dumps(older))
     with pytest.raises(ValueError, match="wake_velocity"):
-        _check_resumed_settings(dataclasses.replace(settings_b, wake_velocity="axial"), moved, resume=True)
+        record_case_settings(dataclasses.replace(settings_b, wake_velocity="axial"), moved, resume=True)
     other = dataclasses.replace(base, initial_design=str(tmp_path / "b" / "results" / "other.json"))
     with pytest.raises(ValueError, match="initial_design"):
-        _check_resumed_settings(other, moved, resume=True)
+        record_case_settings(other, moved, resume=True)

@@ -167,7 +167,7 @@ def test_committed_settings_stay_resumable(tmp_path):
     """Every committed results folder's settings.json (written before [rotor] and [wing]
     existed) compares equal with its config today: a resume is not refused. Checked on a
     mirror of experiments/ (the check rewrites settings.json)."""
-    from proprotor_jax.cli import _check_resumed_settings
+    from proprotor_jax.resume_guard import record_case_settings
 
     mirror = tmp_path / "experiments"
     shutil.copytree(EXPERIMENTS / "data", mirror / "data")
@@ -180,7 +180,7 @@ def test_committed_settings_stay_resumable(tmp_path):
         shutil.copy(stored, folder / "settings.json")
         name = json.loads(stored.read_text())["name"]
         settings = CaseSettings.from_toml(mirror / f"{name}.toml")
-        _check_resumed_settings(settings, folder / "settings.json", resume=True)
+        record_case_settings(settings, folder / "settings.json", resume=True)
         checked.append(name)
     assert {"case1", "case2", "case3", "case6"} <= set(checked)
     # another rotor is another problem; so is another polar file's content at the same path
@@ -188,13 +188,13 @@ def test_committed_settings_stay_resumable(tmp_path):
     folder = mirror / "results" / "case1"
     shutil.copy(EXPERIMENTS / "results" / "case1" / "settings.json", folder / "settings.json")
     with pytest.raises(ValueError, match="rotor"):
-        _check_resumed_settings(case1.replace(rotor=RotorConfig(num_blades=4)), folder / "settings.json",
+        record_case_settings(case1.replace(rotor=RotorConfig(num_blades=4)), folder / "settings.json",
                                 resume=True)
-    _check_resumed_settings(case1, folder / "settings.json", resume=False)  # records today's rotor
+    record_case_settings(case1, folder / "settings.json", resume=False)  # records today's rotor
     polar = mirror / "data" / "naca0012_neuralfoil_360.csv"
     polar.write_text(polar.read_text() + "\n# edited\n")
     with pytest.raises(ValueError, match="rotor"):
-        _check_resumed_settings(case1, folder / "settings.json", resume=True)
+        record_case_settings(case1, folder / "settings.json", resume=True)
 
 
 def test_sweep_start_points_follow_the_base_rotor(tmp_path):

@@ -94,19 +94,19 @@ def test_resume_accepts_settings_without_the_camber_key(tmp_path):
     and is refused for a cambered rotor."""
     import json
 
-    from proprotor_jax.cli import _check_resumed_settings
+    from proprotor_jax.resume_guard import record_case_settings
 
     s = pj.CaseSettings.from_toml(EXPERIMENTS / "apc10x5_uvlm.toml")
     flat = s.replace(rotor=dataclasses.replace(s.rotor, camber=None))
     stored = tmp_path / "settings.json"
-    _check_resumed_settings(flat, stored, resume=False)
+    record_case_settings(flat, stored, resume=False)
     old = json.loads(stored.read_text())
     del old["rotor"]["camber"]
     stored.write_text(json.dumps(old))
-    _check_resumed_settings(flat, stored, resume=True)
+    record_case_settings(flat, stored, resume=True)
     stored.write_text(json.dumps(old))
     with pytest.raises(ValueError, match="rotor"):
-        _check_resumed_settings(s, stored, resume=True)
+        record_case_settings(s, stored, resume=True)
 
 
 def test_problem_passes_the_camber_to_the_lattice():

@@ -298,7 +298,7 @@ def test_bad_sections_name_the_file_and_the_key(tmp_path, sections, extra, keep_
 def test_compile_key_follows_the_tables_content(tmp_path):
     """The same tables at other paths share a compile key (and compare equal on resume); an
     edited polar or contour file, or a moved section, does not."""
-    from proprotor_jax.cli import _comparable
+    from proprotor_jax.resume_guard import comparable_case_settings
 
     pa, pb = _polar_files(tmp_path)
     _naca4_contour(tmp_path / "c.dat")
@@ -311,7 +311,7 @@ def test_compile_key_follows_the_tables_content(tmp_path):
     moved = pj.CaseSettings.from_toml(_config(other, sections))
     assert moved.rotor.sections[0].polar != base.rotor.sections[0].polar
     assert moved.compile_key() == base.compile_key() and hash(moved.compile_key()) == hash(base.compile_key())
-    assert _comparable(moved.to_json(), other) == _comparable(base.to_json(), tmp_path)
+    assert comparable_case_settings(moved.to_json(), other) == comparable_case_settings(base.to_json(), tmp_path)
     shifted = [{**sections[0], "fraction": 0.31}, sections[1]]
     assert pj.CaseSettings.from_toml(_config(tmp_path, shifted, name="s.toml")).compile_key() != base.compile_key()
     _polar_files(other, cd0_b=0.016)  # B's drag edited
@@ -322,18 +322,18 @@ def test_compile_key_follows_the_tables_content(tmp_path):
 
 
 def test_resume_refuses_an_edited_section_polar(tmp_path):
-    from proprotor_jax.cli import _check_resumed_settings
+    from proprotor_jax.resume_guard import record_case_settings
 
     _polar_files(tmp_path)
     s = pj.CaseSettings.from_toml(_config(tmp_path, GOOD))
     stored = tmp_path / "out" / "settings.json"
     stored.parent.mkdir()
-    _check_resumed_settings(s, stored, resume=False)
-    _check_resumed_settings(s, stored, resume=True)  # unchanged: accepted
+    record_case_settings(s, stored, resume=False)
+    record_case_settings(s, stored, resume=True)  # unchanged: accepted
     _polar_files(tmp_path, cd0_b=0.016)  # B's drag edited
     edited = pj.CaseSettings.from_toml(_config(tmp_path, GOOD))
     with pytest.raises(ValueError, match="rotor"):
-        _check_resumed_settings(edited, stored, resume=True)
+        record_case_settings(edited, stored, resume=True)
 
 
 # ---------------------------------------------------------------------------------------
