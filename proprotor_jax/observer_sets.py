@@ -26,8 +26,15 @@ import math
 
 import numpy as np
 
+class _Required:
+    """The marker of a key without a default (its repr keeps generated docs reproducible)."""
+
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
 #: per kind: {key: (type, default or REQUIRED)}
-REQUIRED = object()
+REQUIRED = _Required()
 SET_KEYS = {
     "arc": {"radius": (float, REQUIRED), "angles_deg": (list, REQUIRED), "plane": (str, "xy"),
             "centre": (list, [0.0, 0.0, 0.0])},
