@@ -6,7 +6,15 @@ A :class:`Polar` holds tabulated cl(alpha, Re) and cd(alpha, Re). Lookup is
   ``scipy.interpolate.Akima1DInterpolator`` and CCBlade.jl's ``AlphaAF``); outside the
   tabulated alpha range the end polynomials extrapolate, so tabulate +-180 deg (the default
   NACA 0012 is) for rotors that may reach deep stall;
-* in Reynolds number: PCHIP across the rows in log10(Re) (C1, no overshoot between rows).
+* in Reynolds number, in log10(Re), by one of two rules (``reynolds_interpolation``):
+  ``"pchip"`` (the default): PCHIP across the rows' values at the query angle (C1 in Re, no
+  overshoot between rows). Its limiter switches where cl(Re) at fixed alpha changes
+  monotonicity, which leaves kinks in cl(alpha) (jumps of dcl/dalpha up to about 1 per radian
+  in the NeuralFoil NACA 0012 table) at angles that are not table nodes; optimizers can stall
+  on them. ``"tensor"``: a tensor-product cubic Hermite surface whose Re slopes are PCHIP's
+  slopes of the table at each alpha node, Akima-interpolated in alpha like the values: C1 in
+  alpha and Re everywhere, equal to the table at its nodes, monotone between rows at the alpha
+  nodes.
   Outside the tabulated Re range the value is **clamped** to the nearest row (the derivative
   with respect to Re is zero there): extrapolating polar data in Re is not trustworthy.
 
@@ -35,6 +43,9 @@ from .spline import (
     pchip_slopes,
 )
 
+#: the rules between Reynolds rows (:class:`Polar`)
+REYNOLDS_INTERPOLATIONS = ("pchip", "tensor")
+
 
 class Polar(eqx.Module):
     """Tabulated section polar.
@@ -44,6 +55,11 @@ class Polar(eqx.Module):
         cl, cd: (n_alpha,) for a single Reynolds number, or (n_re, n_alpha) with ``reynolds``.
         reynolds: None, or (n_re,) strictly increasing positive Reynolds numbers of the rows.
         name: a label for plots and reports.
+        reynolds_interpolation: ``"pchip"`` or ``"tensor"``, the rule between Reynolds rows
+            (module docstring; ignored for a single-row polar).
+
+    Raises:
+        ValueError: naming the argument (shapes, ordering, an unknown interpolation rule).
 
     Call as ``cl, cd = polar(alpha, reynolds)``; ``alpha`` [rad] and ``reynolds`` broadcast.
     """
@@ -55,11 +71,19 @@ class Polar(eqx.Module):
     coefficients: jnp.ndarray  # (n_alpha - 1, n_re, 4, 2): Akima cubics of (cl, cd) per interval and row
     cl_max: jnp.ndarray  # (n_re,) maximum cl for |alpha| <= 30 deg, per row
     bucket_start: jnp.ndarray | None  # (M,) int32 uniform-bucket table of the alpha knots, or None
+    # (n_alpha - 1, n_re, 4, 2): Akima cubics in alpha of the Re slopes d(cl, cd)/dlog10(Re)
+    # at the alpha nodes ("tensor" rule), else None
+    reynolds_slope_coefficients: jnp.ndarray | None
     name: str = eqx.field(static=True)
+    reynolds_interpolation: str = eqx.field(static=True, default="pchip")
     bucket_origin: float = eqx.field(static=True, default=0.0)
     bucket_scale: float = eqx.field(static=True, default=0.0)
 
-    def __init__(self, alpha, cl, cd, reynolds=None, name: str = "polar"):
+    def __init__(self, alpha, cl, cd, reynolds=None, name: str = "polar",
+                 reynolds_interpolation: str = "pchip"):
+        if reynolds_interpolation not in REYNOLDS_INTERPOLATIONS:
+            raise ValueError(f"reynolds_interpolation must be one of {REYNOLDS_INTERPOLATIONS}, "
+                             f"got {reynolds_interpolation!r}")
         alpha_np = _as_float_array(alpha, "alpha")
         cl_np = _as_float_array(cl, "cl")
         cd_np = _as_float_array(cd, "cd")
@@ -102,6 +126,11 @@ class Polar(eqx.Module):
             if not np.any(window):
                 window = np.ones_like(alpha_np, dtype=bool)
             self.cl_max = jnp.asarray(np.max(cl_np[:, window], axis=1))
+            self.reynolds_slope_coefficients = None
+            if reynolds_interpolation == "tensor" and re_np.size > 1:
+                slopes = [pchip_slopes(self.log10_reynolds, t) for t in (self.cl_table, self.cd_table)]
+                self.reynolds_slope_coefficients = jnp.moveaxis(
+                    jnp.stack([_akima_rows(self.alpha, d) for d in slopes], axis=-1), 1, 2)
             table = bucket_table(alpha_np)
             if table is None:  # very uneven knots: binary search instead
                 self.bucket_start, self.bucket_origin, self.bucket_scale = None, 0.0, 0.0
@@ -109,6 +138,7 @@ class Polar(eqx.Module):
                 self.bucket_origin, self.bucket_scale = table[0], table[1]
                 self.bucket_start = jnp.asarray(table[2])
         self.name = name
+        self.reynolds_interpolation = reynolds_interpolation
 
     @property
     def num_reynolds(self) -> int:
@@ -136,6 +166,8 @@ class Polar(eqx.Module):
         q = jnp.clip(jnp.log10(jnp.maximum(jnp.asarray(reynolds, dtype=jnp.float64), 1.0)),
                      knots[0], knots[-1])
         shape = jnp.broadcast_shapes(alpha.shape, q.shape)
+        if self.reynolds_slope_coefficients is not None:
+            return self._tensor_lookup(k, s, q, shape)
         if n_re < 4:  # too few rows for the 4-row window: evaluate every row
             c = self.coefficients[k]  # (..., n_re, 4, 2)
             rows = c[..., 0, :] + s * (c[..., 1, :] + s * (c[..., 2, :] + s * c[..., 3, :]))
@@ -152,6 +184,26 @@ class Polar(eqx.Module):
         c = self.coefficients[jnp.broadcast_to(k, shape)[..., None], window]  # (..., 4, 4, 2)
         vals = c[..., 0, :] + s * (c[..., 1, :] + s * (c[..., 2, :] + s * c[..., 3, :]))
         both = _pchip_window(knots, w, j, q, vals)
+        return both[..., 0], both[..., 1]
+
+    def _tensor_lookup(self, k, s, q, shape):
+        """(cl, cd) of the "tensor" rule: cubic Hermite in log10 Re on the interval [j, j+1],
+        its end values and slopes the alpha-cubics of rows j and j+1 at the query angle."""
+        knots = self.log10_reynolds
+        j = jnp.broadcast_to(jnp.clip(jnp.searchsorted(knots, q, side="right") - 1, 0, knots.shape[0] - 2), shape)
+        k = jnp.broadcast_to(k, shape)
+        pair = j[..., None] + jnp.arange(2)  # (..., 2)
+
+        def rows(table):  # (..., 2, 2): rows j, j+1 by (cl, cd) at the query angle
+            c = table[k[..., None], pair]  # (..., 2, 4, 2)
+            return c[..., 0, :] + s * (c[..., 1, :] + s * (c[..., 2, :] + s * c[..., 3, :]))
+
+        vals, slopes = rows(self.coefficients), rows(self.reynolds_slope_coefficients)
+        x0 = knots[j]
+        h = (knots[j + 1] - x0)[..., None]
+        t = ((jnp.broadcast_to(q, shape) - x0)[..., None]) / h
+        both = ((1 + 2 * t) * (1 - t) ** 2 * vals[..., 0, :] + t * (1 - t) ** 2 * h * slopes[..., 0, :]
+                + t**2 * (3 - 2 * t) * vals[..., 1, :] + t**2 * (t - 1) * h * slopes[..., 1, :])
         return both[..., 0], both[..., 1]
 
     def _alpha_interval(self, alpha):
@@ -211,19 +263,21 @@ class Polar(eqx.Module):
         return cls(alpha, data[:, 1], data[:, 2], name=name or os.path.basename(path))
 
     @classmethod
-    def from_csv(cls, path, name: str | None = None) -> "Polar":
+    def from_csv(cls, path, name: str | None = None, reynolds_interpolation: str = "pchip") -> "Polar":
         """Read a long-format CSV with columns ``alpha_deg, Re, CL, CD`` (others ignored).
 
         Lines starting with '#' are comments. Every Re must have the same alpha grid.
+        ``reynolds_interpolation``: see :class:`Polar`.
         """
         path = os.fspath(path)
         if not os.path.isfile(path):
             raise ValueError(f"path: no polar file at {path!r}")
         with open(path) as fh:
-            return cls._from_csv_lines(fh.read().splitlines(), name or os.path.basename(path), path)
+            return cls._from_csv_lines(fh.read().splitlines(), name or os.path.basename(path), path,
+                                       reynolds_interpolation)
 
     @classmethod
-    def _from_csv_lines(cls, lines, name, where) -> "Polar":
+    def _from_csv_lines(cls, lines, name, where, reynolds_interpolation: str = "pchip") -> "Polar":
         body = [ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
         reader = csv.DictReader(body)
         need = {"alpha_deg", "Re", "CL", "CD"}
@@ -246,7 +300,8 @@ class Polar(eqx.Module):
             raise ValueError(f"path: {where!r} does not hold the same alpha grid for every Re")
         if res.size == 1:
             return cls(np.deg2rad(alphas), cl[0], cd[0], name=name)
-        return cls(np.deg2rad(alphas), cl, cd, reynolds=res, name=name)
+        return cls(np.deg2rad(alphas), cl, cd, reynolds=res, name=name,
+                   reynolds_interpolation=reynolds_interpolation)
 
 
 @functools.lru_cache(maxsize=1)

@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+
 class _Required:
     """The marker of a key without a default (its repr keeps generated docs reproducible)."""
 

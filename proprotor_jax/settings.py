@@ -27,7 +27,7 @@ from importlib import resources
 
 import numpy as np
 
-from .airfoil import CAMBER_POINTS, Polar, naca4_camber, naca4_mean_line
+from .airfoil import CAMBER_POINTS, REYNOLDS_INTERPOLATIONS, Polar, naca4_camber, naca4_mean_line
 from .geometry import (
     BASELINE_CHORD,
     BASELINE_RPM,
@@ -65,18 +65,20 @@ def _number_tuple(value, key: str) -> tuple:
 
 
 @functools.lru_cache(maxsize=64)
-def load_polar(path: str, digest: str | None = None) -> Polar:
+def load_polar(path: str, digest: str | None = None, reynolds_interpolation: str = "pchip") -> Polar:
     """The :class:`~proprotor_jax.Polar` of a polar file, read once per (path, ``digest``): a
     ``.csv`` in long format (``alpha_deg, Re, CL, CD``; :meth:`Polar.from_csv`) or with the
     columns ``Alpha, Cl, Cd`` (degrees, one Reynolds number, FLOWUnsteady's section polars:
     :func:`proprotor_jax.io.rotor_tables.section_polar`, extended to +-180 deg), or a
     CCBlade-format file in degrees (:meth:`Polar.from_file`). ``digest`` (the file's SHA-256)
-    only keys the cache, so that an edited file is read again. ValueError naming the path
-    when it is missing or does not parse."""
+    only keys the cache, so that an edited file is read again. ``reynolds_interpolation``: the
+    rule between the Reynolds rows of a long-format table (:class:`~proprotor_jax.Polar`; the
+    single-Reynolds formats have none). ValueError naming the path when it is missing or does
+    not parse."""
     if path.lower().endswith(".csv"):
         if is_section_polar_file(path):
             return section_polar(path, digest)
-        return Polar.from_csv(path)
+        return Polar.from_csv(path, reynolds_interpolation=reynolds_interpolation)
     return Polar.from_file(path, angle_unit="deg")
 
 
@@ -233,6 +235,11 @@ class RotorConfig:
             nearest one beyond their range; :mod:`proprotor_jax.sections`), for the BEMT and
             the lattice alike. With contours (all sections or none) they give the lattice's
             camber lines, interpolated likewise; ``camber`` must then be None.
+        reynolds_interpolation: the rule between the Reynolds rows of ``polar``, ``"pchip"``
+            (the default) or ``"tensor"`` (C1 in the angle of attack as well; the "pchip" rule
+            leaves kinks in cl(alpha) on which optimizers stall: :class:`~proprotor_jax.Polar`).
+            A ``"tensor"`` polar runs the BEMT's JAX root finder (the native one implements
+            "pchip" only).
 
     The baseline's rpm is the case's ``initial_rpm``. Frozen and hashable (part of the
     compile-cache key of the case). Construction validates (ValueError naming the field);
@@ -255,10 +262,12 @@ class RotorConfig:
     baseline_pitch: float | None = GEOMETRIC_PITCH
     camber: str | None = None
     sections: tuple | None = None
+    reynolds_interpolation: str = "pchip"
 
     #: the keys of a config's [rotor] table (and of its [rotor.baseline] sub-table)
     KEYS = ("num_blades", "tip_radius", "hub_radius", "precone_deg", "polar",
-            "control_point_fractions", "num_control_points", "reference_chord", "camber", "baseline", "section")
+            "control_point_fractions", "num_control_points", "reference_chord", "camber", "baseline", "section",
+            "reynolds_interpolation")
     BASELINE_KEYS = ("chord_cp", "twist_cp_deg", "pitch")
 
     def __post_init__(self):
@@ -274,6 +283,9 @@ class RotorConfig:
             raise ValueError(f"hub_radius ({self.hub_radius} m) must be < tip_radius ({self.tip_radius} m)")
         if not (_is_number(self.precone_deg) and abs(self.precone_deg) < 90):
             raise ValueError(f"precone_deg must be a finite number in (-90, 90) [deg], got {self.precone_deg!r}")
+        if self.reynolds_interpolation not in REYNOLDS_INTERPOLATIONS:
+            raise ValueError(f"reynolds_interpolation must be one of {REYNOLDS_INTERPOLATIONS}, got "
+                             f"{self.reynolds_interpolation!r}")
         self._check_polar_and_sections()
         f = _number_tuple(self.control_point_fractions, "control_point_fractions")
         if len(f) < 2 or not all(b > a for a, b in zip(f, f[1:])):
@@ -353,7 +365,7 @@ class RotorConfig:
         a sectioned rotor (``sections``), whose polars are per station (:meth:`station_polars`)."""
         if self.sections is not None:
             raise ValueError("polar: this rotor has sections, one polar per station (station_polars)")
-        return load_polar(self.polar)
+        return load_polar(self.polar, reynolds_interpolation=self.reynolds_interpolation)
 
     def station_polars(self, num_stations: int):
         """The polar of the rotor's ``num_stations`` analysis stations (the design's stations,
@@ -442,7 +454,8 @@ class RotorConfig:
                       precone_deg=float(table.get("precone_deg", 0.0)), polar=polar, sections=sections,
                       control_point_fractions=fractions, reference_chord=float(table["reference_chord"]),
                       baseline_chord_cp=chord, baseline_twist_cp_deg=twist,
-                      baseline_pitch=baseline.get("pitch"), camber=camber)
+                      baseline_pitch=baseline.get("pitch"), camber=camber,
+                      reynolds_interpolation=table.get("reynolds_interpolation", "pchip"))
         try:
             return cls(**fields)
         except ValueError as exc:

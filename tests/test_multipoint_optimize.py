@@ -72,6 +72,27 @@ def test_slsqp_converges_and_a_resumed_run_reaches_the_same_optimum(problem, tmp
     np.testing.assert_allclose(resumed.x, full.x, atol=1e-4)
 
 
+def test_a_smooth_polar_lets_slsqp_converge_where_pchip_stalls(problem):
+    """At w = 0.5 SLSQP from the baseline ends on a kink of cl(alpha) that the polar's "pchip"
+    rule between Reynolds rows leaves (one-sided derivatives 0.12193 against 0.12091 along
+    twist_cp[3], docs/studies.md; stationarity stalls at 2e-4). With the C1 "tensor" rule the
+    same problem converges to the KKT tolerances, at the same figure of merit and efficiency
+    to 1e-4 (the rules differ by < 5e-4 in cl)."""
+    s = problem.settings
+    smooth = s.replace(rotor=dataclasses.replace(s.rotor, reynolds_interpolation="tensor"),
+                       objective=s.objective.with_weights([0.5, 0.5]))
+    prob = pj.MultipointProblem(smooth)
+    res = pj.optimize(prob, pj.SLSQP(**TOLS), progress=False)
+    e = prob.evaluate(res.x, with_oaspl=False)["points"]
+    print(f"tensor polar, w = 0.5: {res.result}, {res.iterations} iterations, stationarity "
+          f"{res.kkt['stationarity']:.1e}, FM {e['hover']['figure_of_merit']:.6f}, eta {e['cruise']['efficiency']:.6f}")
+    assert res.result == "converged"
+    assert res.kkt["stationarity"] <= 1e-6 and res.kkt["feasibility"] <= 1e-8
+    committed = json.loads((STUDY.parents[1] / "results" / "multipoint_bemt" / "w_0.50" / "result.json").read_text())
+    assert e["hover"]["figure_of_merit"] == pytest.approx(committed["final"]["points"]["hover"]["figure_of_merit"], abs=1e-4)
+    assert e["cruise"]["efficiency"] == pytest.approx(committed["final"]["points"]["cruise"]["efficiency"], abs=1e-4)
+
+
 def test_a_new_weight_or_target_compiles_nothing(problem):
     """The objective weights, thrust targets, limits, bounds and names are host-side: a problem
     built from settings that differ only in those reuses the compiled programs (traced once)."""

@@ -11,7 +11,7 @@ subdivision, Newton loop), each dominated by per-operation overhead on CPU; one 
 does the same work in a few microseconds. See experiments/benchmarks/bemt.py.
 
 Used when the library builds and loads, the rotor has one shared Polar (not one per station)
-with at most 64 Reynolds rows, and ``PROPROTOR_JAX_NATIVE`` is not 0; otherwise root.py runs
+with at most 64 Reynolds rows interpolated by the "pchip" rule, and ``PROPROTOR_JAX_NATIVE`` is not 0; otherwise root.py runs
 its JAX path (same roots to round-off: tests/test_bemt_native.py).
 """
 
@@ -47,7 +47,9 @@ def unavailable_reason() -> str | None:
 def supports(inp) -> bool:
     """Whether the native path handles these station inputs (static checks only)."""
     polar = inp.rotor.polar
-    return isinstance(polar, Polar) and polar.num_reynolds <= 64 and available()
+    # the native residual implements the "pchip" rule between Reynolds rows only
+    pchip = polar.num_reynolds == 1 or polar.reynolds_interpolation == "pchip" if isinstance(polar, Polar) else False
+    return isinstance(polar, Polar) and pchip and polar.num_reynolds <= 64 and available()
 
 
 def station_table(inp, cfg):
