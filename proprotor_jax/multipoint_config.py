@@ -25,13 +25,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
-import tomllib
 
 import numpy as np
 
 from .atmosphere import isa_atmosphere
 from .observer_sets import observers_from_config
-from .settings import INCH, RotorConfig
+from .settings import INCH, RotorConfig, read_toml
 
 THRUST_KINDS = ("equal", "at_least")
 OBJECTIVE_KINDS = ("efficiency", "figure_of_merit", "power")
@@ -482,12 +481,7 @@ def read_multipoint_config(path) -> MultipointSettings:
             the rotor disk, or any other failed check.
     """
     path = pathlib.Path(path)
-    if not path.is_file():
-        raise ValueError(f"config: no file at {str(path)!r}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"config {str(path)!r}: not valid TOML: {exc}") from exc
+    data = read_toml(path)
     try:
         return _settings_from_data(data, path.parent)
     except ValueError as exc:

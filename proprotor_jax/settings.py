@@ -82,6 +82,21 @@ def load_polar(path: str, digest: str | None = None, reynolds_interpolation: str
     return Polar.from_file(path, angle_unit="deg")
 
 
+def read_toml(path, kind: str = "config") -> dict:
+    """The tables of the TOML file at ``path`` (a case or multi-point config, a sweep file).
+
+    Raises:
+        ValueError: "<kind>: no file at '<path>'" or "<kind> '<path>': not valid TOML: ...".
+    """
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise ValueError(f"{kind}: no file at {str(path)!r}")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{kind} {str(path)!r}: not valid TOML: {exc}") from exc
+
+
 def file_digest(path: str) -> str:
     """SHA-256 (hex) of a file's bytes."""
     return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()
@@ -782,12 +797,7 @@ class CaseSettings:
                 a wrong type or a value its check rejects, a missing polar file.
         """
         path = pathlib.Path(path)
-        if not path.is_file():
-            raise ValueError(f"config: no file at {str(path)!r}")
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"config: {str(path)!r} is not valid TOML: {exc}") from exc
+        data = read_toml(path)
         flat = {}
         if "rotor" in data:  # a table of its own (RotorConfig), not flattened
             try:

@@ -36,12 +36,11 @@ import itertools
 import math
 import pathlib
 import re
-import tomllib
 
 import numpy as np
 
 from ..problem import experiments_dir
-from ..settings import CaseSettings, json_compatible
+from ..settings import CaseSettings, json_compatible, read_toml
 
 #: settings a sweep may not set: the name identifies the case (result.json "case"); the rotor
 #: is the base config's [rotor] table
@@ -149,12 +148,7 @@ class SweepSpec:
         """Read and check a sweep file (ValueError naming the file and the key)."""
         path = pathlib.Path(path)
         where = f"sweep {str(path)!r}"
-        if not path.is_file():
-            raise ValueError(f"{where}: no such file")
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{where}: not valid TOML: {exc}") from exc
+        data = read_toml(path, kind="sweep")
         _check_layout(data, where)
         head = data.get("sweep", {})
         if "base" not in head:
