@@ -253,8 +253,6 @@ class RotorConfig:
         reynolds_interpolation: the rule between the Reynolds rows of ``polar``, ``"pchip"``
             (the default) or ``"tensor"`` (C1 in the angle of attack as well; the "pchip" rule
             leaves kinks in cl(alpha) on which optimizers stall: :class:`~proprotor_jax.Polar`).
-            A ``"tensor"`` polar runs the BEMT's JAX root finder (the native one implements
-            "pchip" only).
 
     The baseline's rpm is the case's ``initial_rpm``. Frozen and hashable (part of the
     compile-cache key of the case). Construction validates (ValueError naming the field);

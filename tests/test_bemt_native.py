@@ -25,6 +25,12 @@ def with_polar(polar, rotor=BASE, twist=None):
                     rotor.tip_radius, rotor.num_blades, polar=polar)
 
 
+def tensor_polar(polar):
+    """The same table under the "tensor" rule between Reynolds rows."""
+    return pj.Polar(polar.alpha, polar.cl_table, polar.cd_table, reynolds=10 ** np.asarray(polar.log10_reynolds),
+                    name="tensor", reynolds_interpolation="tensor")
+
+
 def rows(idx):
     p = BASE.polar
     re = 10 ** np.asarray(p.log10_reynolds)
@@ -59,6 +65,10 @@ CASES = {
     "one-row polar": lambda rf: bemt.solve(with_polar(rows([3])), 37.43, 733.0, root_finder=rf),
     "two-row polar": lambda rf: bemt.solve(with_polar(rows([2, 5])), 37.43, 733.0, root_finder=rf),
     "three-row polar": lambda rf: bemt.solve(with_polar(rows([1, 3, 6])), 37.43, 733.0, root_finder=rf),
+    "tensor rule, cruise": lambda rf: bemt.solve(with_polar(tensor_polar(BASE.polar)), 37.43, 733.0, root_finder=rf),
+    "tensor rule, hover": lambda rf: bemt.solve(with_polar(tensor_polar(BASE.polar)), 0.0, 500.0, root_finder=rf),
+    "tensor rule, two rows": lambda rf: bemt.solve(with_polar(tensor_polar(rows([2, 5]))), 37.43, 733.0,
+                                                   root_finder=rf),
 }
 
 

@@ -7,8 +7,8 @@ alpha nodes. "tensor" builds a C1 surface from the table alone (Re slopes from t
 alpha nodes). Checked on the study's NeuralFoil NACA 0012 table: both rules reproduce the table
 at its nodes; the one-sided slopes dcl/dalpha at a kink of "pchip" differ by a large amount
 there and not under "tensor"; "tensor"'s exact derivatives match central differences; the two
-rules agree closely between the rows; a "tensor" rotor runs the BEMT's JAX
-root finder and gives FD-verified gradients; bad input names the argument or the config key.
+rules agree closely between the rows; a "tensor" rotor gives FD-verified BEMT gradients; bad
+input names the argument or the config key.
 Budget: ~30 s.
 """
 
@@ -23,8 +23,6 @@ import pytest
 from conftest import assert_gradient_matches, central_difference_study
 
 import proprotor_jax as pj
-from proprotor_jax.bemt import native
-from proprotor_jax.bemt.residual import StationInputs
 
 STUDY_POLAR = pathlib.Path(__file__).resolve().parents[1] / "experiments" / "data" / "naca0012_neuralfoil_360.csv"
 
@@ -95,14 +93,12 @@ def test_tensor_rule_gradients_match_central_differences(polars, point):
         assert_gradient_matches(jac[:, k], study, rtol=1e-7, label=f"tensor polar d/d{['alpha', 'log10 Re'][k]}")
 
 
-def test_bemt_with_a_tensor_polar_uses_the_jax_root_finder_and_differentiates(polars):
+def test_bemt_with_a_tensor_polar_differentiates(polars):
+    """Thrust of a "tensor" rotor against chord: exact derivative vs central differences (the
+    native root finder evaluates the same rule, tests/test_bemt_native.py), and the thrust
+    within 0.5 % of the "pchip" rotor's."""
     design = pj.baseline_design()
     base = pj.rotor_from_design(design, num_stations=12)
-    rotor = pj.rotor_from_design(design, num_stations=12, polar=polars["tensor"])
-    inputs = lambda r: StationInputs(rotor=r, vx=jnp.full(12, 37.43), vy=design.omega * r.radii,  # noqa: E731
-                                             pitch=jnp.asarray(0.0), air=pj.Atmosphere(), mach_factor=jnp.asarray(0.0))
-    if native.available():
-        assert native.supports(inputs(base)) and not native.supports(inputs(rotor))
 
     def thrust(scale):
         r = pj.rotor_from_design(design, num_stations=12, polar=polars["tensor"])

@@ -12,7 +12,8 @@
 //      at most `iterations` steps. root.py uses safeguarded Newton here: both converge to the
 //      same root of the bracket, to round-off.
 // The residual (see residual.py for the formulas and their sources): the polar lookup (Akima
-// cubics in alpha per Reynolds row, PCHIP across rows in log10 Re, clamped), the optional
+// cubics in alpha per Reynolds row, across rows in log10 Re by PCHIP of the rows' values or,
+// with tensor = 1, the cubic Hermite of the rows' values and Re slopes, clamped), the optional
 // turbine mirror, skin-friction factor on cd and Prandtl-Glauert divisor on cl (both
 // precomputed per station by the caller), Prandtl tip/hub loss, momentum/Buhl inductions,
 // hover and parked forms and singular states (R = 1).
@@ -22,10 +23,12 @@
 //                     pg_divisor, tip_coefficient (B/2 (R_tip/r - 1)),
 //                     hub_coefficient (B/2 (r/R_hub - 1)), has_hub (0 or 1)
 //   alpha (na,) [rad]; coefficients (na - 1, n_re, 4, 2) (interval, row, power, cl|cd);
-//   log10_reynolds (n_re,)
+//   log10_reynolds (n_re,); slope_coefficients (na - 1, n_re, 4, 2): the alpha-cubics of
+//   d(cl, cd)/dlog10 Re (read only with tensor = 1)
 //   result (n, 2): phi [rad], found (1.0 bracket found, 0.0 not)
 // Attributes: num_blades, turbine (0/1), tip_mode (0 none, 1 tip, 2 tip and hub),
-//   bracket_points, subdivisions, iterations, threads (used for batches of >= 256 stations).
+//   bracket_points, subdivisions, iterations, threads (used for batches of >= 256 stations),
+//   tensor (0: PCHIP across the Reynolds rows, 1: the "tensor" rule).
 //
 // Built at first use by proprotor_jax/native_build.py (same flags as the Biot-Savart kernel:
 // IEEE arithmetic, no fast-math).
@@ -57,6 +60,9 @@ struct PolarTable {
   const double* coef;  // (na - 1, nre, 4, 2)
   int64_t nre;
   const double* logre;
+  // (na - 1, nre, 4, 2) alpha-cubics of the Re slopes at the alpha nodes (the "tensor" rule
+  // between Reynolds rows, airfoil.Polar), or nullptr: PCHIP across the rows' values
+  const double* slope_coef;
 
   // searchsorted(x, q, side="right") - 1, clipped to [0, n - 2]
   static int64_t interval(const double* x, int64_t n, double q) {
@@ -66,7 +72,11 @@ struct PolarTable {
 
   // (cl, cd) of Reynolds row `row` at angle a, interval k
   void row_values(int64_t k, int64_t row, double s, double* cl, double* cd) const {
-    const double* c = coef + ((k * nre + row) * 4) * 2;
+    row_cubic(coef, k, row, s, cl, cd);
+  }
+
+  void row_cubic(const double* table, int64_t k, int64_t row, double s, double* cl, double* cd) const {
+    const double* c = table + ((k * nre + row) * 4) * 2;
     *cl = c[0] + s * (c[2] + s * (c[4] + s * c[6]));
     *cd = c[1] + s * (c[3] + s * (c[5] + s * c[7]));
   }
@@ -147,6 +157,17 @@ struct PolarTable {
     const double s = a - alpha[k];
     if (nre == 1) {
       row_values(k, 0, s, cl, cd);
+      return;
+    }
+    if (slope_coef != nullptr) {  // tensor rule: values and Re slopes of rows j, j + 1
+      const int64_t j = w.j;
+      double y0[2], y1[2], d0[2], d1[2];
+      row_cubic(coef, k, j, s, &y0[0], &y0[1]);
+      row_cubic(coef, k, j + 1, s, &y1[0], &y1[1]);
+      row_cubic(slope_coef, k, j, s, &d0[0], &d0[1]);
+      row_cubic(slope_coef, k, j + 1, s, &d1[0], &d1[1]);
+      *cl = w.h00 * y0[0] + w.h10 * w.hh * d0[0] + w.h01 * y1[0] + w.h11 * w.hh * d1[0];
+      *cd = w.h00 * y0[1] + w.h10 * w.hh * d0[1] + w.h01 * y1[1] + w.h11 * w.hh * d1[1];
       return;
     }
     double ycl[64], ycd[64];  // nre <= 64 (checked by the caller)
@@ -403,9 +424,9 @@ void solve_block(const Model& model, const double* s, int64_t begin, int64_t end
 
 ffi::Error SolveImpl(ffi::Buffer<ffi::F64> stations, ffi::Buffer<ffi::F64> alpha,
                      ffi::Buffer<ffi::F64> coefficients, ffi::Buffer<ffi::F64> log10_reynolds,
-                     ffi::ResultBuffer<ffi::F64> result, int64_t num_blades, int64_t turbine,
-                     int64_t tip_mode, int64_t bracket_points, int64_t subdivisions,
-                     int64_t iterations, int64_t threads) {
+                     ffi::Buffer<ffi::F64> slope_coefficients, ffi::ResultBuffer<ffi::F64> result,
+                     int64_t num_blades, int64_t turbine, int64_t tip_mode, int64_t bracket_points,
+                     int64_t subdivisions, int64_t iterations, int64_t threads, int64_t tensor) {
   const auto sd = stations.dimensions();
   if (sd.size() != 2 || sd[1] != kColumns) return ffi::Error::InvalidArgument("stations must be (n, 11)");
   const int64_t n = sd[0], na = alpha.dimensions()[0], nre = log10_reynolds.dimensions()[0];
@@ -413,9 +434,16 @@ ffi::Error SolveImpl(ffi::Buffer<ffi::F64> stations, ffi::Buffer<ffi::F64> alpha
   if (cd.size() != 4 || cd[0] != na - 1 || cd[1] != nre || cd[2] != 4 || cd[3] != 2)
     return ffi::Error::InvalidArgument("coefficients must be (n_alpha - 1, n_re, 4, 2)");
   if (na < 2 || nre < 1 || nre > 64) return ffi::Error::InvalidArgument("polar table sizes out of range");
+  if (tensor != 0) {
+    const auto sc = slope_coefficients.dimensions();
+    bool same = sc.size() == cd.size();
+    for (size_t i = 0; same && i < cd.size(); ++i) same = sc[i] == cd[i];
+    if (!same) return ffi::Error::InvalidArgument("slope_coefficients must have the shape of coefficients");
+  }
   if (bracket_points < 2 || bracket_points > 1024)
     return ffi::Error::InvalidArgument("bracket_points must be in 2..1024");
-  Model model{{alpha.typed_data(), na, coefficients.typed_data(), nre, log10_reynolds.typed_data()},
+  const double* slopes = (tensor != 0 && nre > 1) ? slope_coefficients.typed_data() : nullptr;
+  Model model{{alpha.typed_data(), na, coefficients.typed_data(), nre, log10_reynolds.typed_data(), slopes},
               num_blades, turbine != 0, tip_mode};
   const double* s = stations.typed_data();
   double* out = result->typed_data();
@@ -451,6 +479,7 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(ProprotorBemtSolve, SolveImpl,
                                   .Arg<ffi::Buffer<ffi::F64>>()
                                   .Arg<ffi::Buffer<ffi::F64>>()
                                   .Arg<ffi::Buffer<ffi::F64>>()
+                                  .Arg<ffi::Buffer<ffi::F64>>()
                                   .Ret<ffi::Buffer<ffi::F64>>()
                                   .Attr<int64_t>("num_blades")
                                   .Attr<int64_t>("turbine")
@@ -458,4 +487,5 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(ProprotorBemtSolve, SolveImpl,
                                   .Attr<int64_t>("bracket_points")
                                   .Attr<int64_t>("subdivisions")
                                   .Attr<int64_t>("iterations")
-                                  .Attr<int64_t>("threads"));
+                                  .Attr<int64_t>("threads")
+                                  .Attr<int64_t>("tensor"));

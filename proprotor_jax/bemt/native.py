@@ -11,7 +11,7 @@ subdivision, Newton loop), each dominated by per-operation overhead on CPU; one 
 does the same work in a few microseconds. See experiments/benchmarks/bemt.py.
 
 Used when the library builds and loads, the rotor has one shared Polar (not one per station)
-with at most 64 Reynolds rows interpolated by the "pchip" rule, and ``PROPROTOR_JAX_NATIVE`` is not 0; otherwise root.py runs
+with at most 64 Reynolds rows (either rule between them), and ``PROPROTOR_JAX_NATIVE`` is not 0; otherwise root.py runs
 its JAX path (same roots to round-off: tests/test_bemt_native.py).
 """
 
@@ -47,9 +47,7 @@ def unavailable_reason() -> str | None:
 def supports(inp) -> bool:
     """Whether the native path handles these station inputs (static checks only)."""
     polar = inp.rotor.polar
-    # the native residual implements the "pchip" rule between Reynolds rows only
-    pchip = polar.num_reynolds == 1 or polar.reynolds_interpolation == "pchip" if isinstance(polar, Polar) else False
-    return isinstance(polar, Polar) and pchip and polar.num_reynolds <= 64 and available()
+    return isinstance(polar, Polar) and polar.num_reynolds <= 64 and available()
 
 
 def station_table(inp, cfg):
@@ -81,10 +79,10 @@ def station_table(inp, cfg):
     return jax.lax.stop_gradient(jnp.stack([jnp.broadcast_to(c, (n,)) for c in cols], axis=1))
 
 
-def _call(stations, alpha, coefficients, log10_reynolds, attrs):
+def _call(stations, alpha, coefficients, log10_reynolds, slope_coefficients, attrs):
     shape = jax.ShapeDtypeStruct(stations.shape[:-1] + (2,), stations.dtype)
     return jax.ffi.ffi_call(TARGET, shape, vmap_method="sequential")(
-        stations, alpha, coefficients, log10_reynolds, **attrs)
+        stations, alpha, coefficients, log10_reynolds, slope_coefficients, **attrs)
 
 
 def _batched_call(attrs):
@@ -92,20 +90,21 @@ def _batched_call(attrs):
     against one polar is one call on the stacked rows (B * n, 11)."""
 
     @jax.custom_batching.custom_vmap
-    def call(stations, alpha, coefficients, log10_reynolds):
-        return _call(stations, alpha, coefficients, log10_reynolds, attrs)
+    def call(stations, alpha, coefficients, log10_reynolds, slope_coefficients):
+        return _call(stations, alpha, coefficients, log10_reynolds, slope_coefficients, attrs)
 
     @call.def_vmap
-    def _rule(axis_size, in_batched, stations, alpha, coefficients, log10_reynolds):
+    def _rule(axis_size, in_batched, stations, alpha, coefficients, log10_reynolds, slope_coefficients):
         s_b, *table_b = in_batched
+        tables = (alpha, coefficients, log10_reynolds, slope_coefficients)
         if any(table_b):  # a batch of polars: one call per member
             out = jax.lax.map(lambda a: call(*a), (
                 stations if s_b else jnp.broadcast_to(stations, (axis_size,) + stations.shape),
                 *(t if b else jnp.broadcast_to(t, (axis_size,) + t.shape)
-                  for t, b in zip((alpha, coefficients, log10_reynolds), table_b))))
+                  for t, b in zip(tables, table_b))))
             return out, True
         flat = stations.reshape((-1, COLUMNS))
-        out = call(flat, alpha, coefficients, log10_reynolds)
+        out = call(flat, *tables)
         return out.reshape(stations.shape[:-1] + (2,)), True
 
     return call
@@ -119,9 +118,12 @@ def solve_phi(cfg, inp):
     attrs = dict(num_blades=np.int64(inp.rotor.num_blades), turbine=np.int64(bool(cfg.turbine)),
                  tip_mode=np.int64(_TIP_MODES[cfg.tip]), bracket_points=np.int64(cfg.bracket_points),
                  subdivisions=np.int64(cfg.subdivisions), iterations=np.int64(cfg.iterations),
-                 threads=np.int64(num_threads()))
+                 threads=np.int64(num_threads()),
+                 tensor=np.int64(polar.reynolds_slope_coefficients is not None))
+    # the "pchip" rule reads no slope table: the value table stands in for the argument
+    slopes = polar.coefficients if polar.reynolds_slope_coefficients is None else polar.reynolds_slope_coefficients
     out = _batched_call(attrs)(station_table(inp, cfg), polar.alpha, polar.coefficients,
-                               polar.log10_reynolds)
+                               polar.log10_reynolds, slopes)
     return out[:, 0], out[:, 1] > 0.5
 
 
