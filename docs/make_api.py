@@ -36,6 +36,7 @@ MODULES = [
                                "load_initial_design", "design_from_result", "experiments_dir"]),
     ("proprotor_jax.observer_sets", None),
     ("proprotor_jax.multipoint_config", None),
+    ("proprotor_jax.multipoint_model", None),
     ("proprotor_jax.multipoint", None),
     ("proprotor_jax.multipoint_run", None),
     ("proprotor_jax.resume_guard", None),
