@@ -106,11 +106,13 @@ def table() -> str:
             "(for apc10x5, its direction at the same distance in tip radii), "
             "for the *_total_noise cases the tonal + broadband A-weighted level [dBA]. Wall time: optimizer time on the 2-core CPU "
             "development machine, which ran other jobs beside the vortex-lattice cases (they took 2-4 "
-            "times longer than on a quiet machine). Cases 2-5 run on the converged lattice mesh (40 "
+            "times longer than on a quiet machine). Cases 2-6 run on the converged lattice mesh (40 "
             "tip-clustered strips, smoothed wake convection), each warm-started at its optimum on the former "
-            "20 uniform strips (case 5 at the new case-4 optimum): their iterations and times are those of "
+            "20 uniform strips (case 5 at the new case-4 optimum; case 6 at the 17th iterate of a run from "
+            "there that stalled with the polar's default rule between Reynolds rows, its own run using the "
+            "kink-free \"tensor\" rule): their iterations and times are those of "
             "the warm-started runs, their first rpm and efficiency the reference design's. The "
-            "case5_total_noise cases, case6 and apc10x5_uvlm are on 20 uniform strips.")
+            "case5_total_noise cases and apc10x5_uvlm are on 20 uniform strips.")
     return head + "\n" + "\n".join(row(c) for c in CASES) + "\n" + note
 
 
