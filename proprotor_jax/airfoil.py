@@ -202,8 +202,7 @@ class Polar(eqx.Module):
         x0 = knots[j]
         h = (knots[j + 1] - x0)[..., None]
         t = ((jnp.broadcast_to(q, shape) - x0)[..., None]) / h
-        both = ((1 + 2 * t) * (1 - t) ** 2 * vals[..., 0, :] + t * (1 - t) ** 2 * h * slopes[..., 0, :]
-                + t**2 * (3 - 2 * t) * vals[..., 1, :] + t**2 * (t - 1) * h * slopes[..., 1, :])
+        both = _hermite(t, h, vals[..., 0, :], vals[..., 1, :], slopes[..., 0, :], slopes[..., 1, :])
         return both[..., 0], both[..., 1]
 
     def _alpha_interval(self, alpha):
@@ -366,11 +365,7 @@ def _pchip_window(knots, w, j, q, vals):
     x1 = jnp.sum(jnp.where(right, xw, 0.0), axis=-1)
     hh = (x1 - x0)[..., None]
     t = ((q - x0)[..., None]) / hh
-    h00 = (1 + 2 * t) * (1 - t) ** 2
-    h10 = t * (1 - t) ** 2
-    h01 = t**2 * (3 - 2 * t)
-    h11 = t**2 * (t - 1)
-    return h00 * y0 + h10 * hh * d0 + h01 * y1 + h11 * hh * d1
+    return _hermite(t, hh, y0, y1, d0, d1)
 
 
 def _pchip_across_rows(knots, rows, query):
@@ -390,11 +385,14 @@ def _pchip_across_rows(knots, rows, query):
     d0, d1 = take(slopes, idx), take(slopes, idx + 1)
     h = knots[idx + 1] - knots[idx]
     t = (q - knots[idx]) / h
-    h00 = (1 + 2 * t) * (1 - t) ** 2
-    h10 = t * (1 - t) ** 2
-    h01 = t**2 * (3 - 2 * t)
-    h11 = t**2 * (t - 1)
-    return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
+    return _hermite(t, h, y0, y1, d0, d1)
+
+
+def _hermite(t, h, y0, y1, d0, d1):
+    """Cubic Hermite on an interval of width h at t in [0, 1], from the end values y0, y1 and
+    end slopes d0, d1 (broadcast)."""
+    return ((1 + 2 * t) * (1 - t) ** 2 * y0 + t * (1 - t) ** 2 * h * d0
+            + t**2 * (3 - 2 * t) * y1 + t**2 * (t - 1) * h * d1)
 
 
 #: chord fractions of :func:`naca4_mean_line`'s camber lines: 0, 0.05, ..., 1 (as the contour
