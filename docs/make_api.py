@@ -43,9 +43,11 @@ MODULES = [
     ("proprotor_jax.optimizers", None),
     ("proprotor_jax.openmdao", None),
     ("proprotor_jax.sweeps", None),
+    ("proprotor_jax.sweeps.bases", ["SweepBase", "read_base", "multipoint_keys", "multipoint_task_settings"]),
     ("proprotor_jax.plotting.acoustics", None),
     ("proprotor_jax.plotting.design", ["plot_design_comparison", "plot_convergence"]),
-    ("proprotor_jax.plotting.sweep", ["plot_sweep_front", "plot_multistart_spread"]),
+    ("proprotor_jax.plotting.sweep", ["plot_sweep_front", "plot_multistart_spread",
+                                          "plot_multipoint_front"]),
 ]
 
 

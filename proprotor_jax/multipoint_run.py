@@ -75,18 +75,20 @@ def check_resumable(settings: MultipointSettings, path: pathlib.Path, resume: bo
 
 
 def result_record(prob: MultipointProblem, res) -> dict:
-    """result.json of a finished run: outcome, KKT measures, counts, the design vector and
-    every point's outputs at the optimum and at the baseline start."""
+    """result.json of a finished run: outcome, objective, KKT measures, counts, the design
+    vector and every point's outputs at the optimum and at the baseline start."""
+    final = prob.evaluate(res.x)
     return {"case": prob.settings.name, "description": prob.settings.description, "model": "bemt",
             "kind": "multipoint", "method": res.method, "success": bool(res.success), "result": res.result, "message": res.message,
             "stationarity": res.kkt["stationarity"], "feasibility": res.kkt["feasibility"],
-            "complementarity": res.kkt["complementarity"], "iterations": res.iterations,
+            "complementarity": res.kkt["complementarity"], "objective": final["objective"],
+            "iterations": res.iterations,
             "function_evaluations": res.function_evaluations,
             "gradient_evaluations": res.gradient_evaluations, "wall_time_s": res.wall_time_s,
             "active_constraints": res.active_constraints, "active_bounds": res.kkt["active_bounds"],
             "thrust_required_N": prob.thrust_required, "variables": list(prob.variable_names),
             "x": np.asarray(res.x).tolist(), "initial": prob.evaluate(prob.initial_point()),
-            "final": prob.evaluate(res.x),
+            "final": final,
             "blade": {k: v.tolist() for k, v in prob.blade_distributions(res.x).items()}}
 
 
@@ -139,12 +141,16 @@ def write_figures(prob: MultipointProblem, x, history: list, record: dict, out: 
 
 
 def optimize_multipoint_to_folder(settings: MultipointSettings, out, *, resume: bool = False,
-                                  maxiter: int | None = None, progress: bool = True):
+                                  maxiter: int | None = None, progress: bool = True, x0=None,
+                                  announce: bool = True):
     """Optimize the multi-point study ``settings`` (its method, "slsqp" or "auglag", with the
-    KKT check, from the config's start) into folder ``out``; returns ``(result, record)``.
-    ``resume`` continues from the last record of ``out/history.jsonl``; ``maxiter``
-    overrides the config's limit. ValueError (before any compilation) when ``out`` holds a
-    history of other settings."""
+    KKT check) into folder ``out``; returns ``(result, record)``.
+
+    ``x0``: the scaled start point (default: the config's start, the baseline blade at each
+    point's initial rpm and collective). ``resume`` continues from the last record of
+    ``out/history.jsonl``; ``maxiter`` overrides the config's limit; ``progress`` prints a
+    line per iteration and ``announce`` the problem's summary (stderr). ValueError (before
+    any compilation) when ``out`` holds a history of other settings."""
     from .optimizers import optimize
     from .optimizers.options import solver_from_method
 
@@ -153,12 +159,14 @@ def optimize_multipoint_to_folder(settings: MultipointSettings, out, *, resume: 
     out.mkdir(parents=True, exist_ok=True)
     check_resumable(settings, out / "settings.json", resume)
     prob = MultipointProblem(settings)
-    print(f"{settings.name}: multi-point BEMT, points {[p.name for p in settings.points]}, "
-          f"constraints {list(prob.constraint_names)}", file=sys.stderr)
+    if announce:
+        print(f"{settings.name}: multi-point BEMT, points {[p.name for p in settings.points]}, "
+              f"constraints {list(prob.constraint_names)}", file=sys.stderr)
     solver = solver_from_method(settings.method, maxiter=settings.maxiter if maxiter is None else maxiter,
                                 stationarity_tol=settings.stationarity_tol,
                                 feasibility_tol=settings.feasibility_tol)
-    res = optimize(prob, solver, history_path=out / "history.jsonl", resume=resume, progress=progress)
+    res = optimize(prob, solver, x0=x0, history_path=out / "history.jsonl", resume=resume,
+                   progress=progress)
     record = result_record(prob, res)
     record["total_wall_time_s"] = time.perf_counter() - t0
     (out / "result.json").write_text(json.dumps(record, indent=1) + "\n")

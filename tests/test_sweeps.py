@@ -114,6 +114,91 @@ def test_shipped_sweeps_plan():
     assert pareto.base.endswith("case1_noise.toml")
 
 
+MULTIPOINT = REPO / "experiments" / "multipoint" / "hover_cruise.toml"
+
+
+def _multipoint_sweep(tmp_path, text, name="mp.toml"):
+    path = tmp_path / name
+    path.write_text(f'[sweep]\nbase = "{MULTIPOINT}"\n' + text)
+    return path
+
+
+@pytest.mark.parametrize("text, key", [
+    ("[vary]\nhovr.thrust_N = [100.0]\n", "hovr.thrust_N"),
+    ("[vary]\nhover.name = ['a']\n", "hover.name"),
+    ("[vary]\nhover.observers = [[[1.0, 2.0, 3.0]]]\n", "hover.observers"),
+    ("[vary]\npoints = [1]\n", "points"),
+    ("[vary]\nthrust_target = [70.0]\n", "thrust_target"),  # a single-point setting
+    ("[vary]\nhover.thrust_N = ['heavy']\n", "vary.hover.thrust_N"),
+    ("[vary]\nobjective.weights = [0.5, 0.5]\n", "vary.objective.weights"),
+    ("[settings]\nhover.tip_mach_limit = true\n", "settings.hover.tip_mach_limit"),
+    ("[starts]\npoints = [[" + ", ".join(["0.5"] * 13) + "]]\n", "starts.points[0]"),
+])
+def test_bad_multipoint_sweep_file_names_file_and_key(tmp_path, text, key):
+    path = _multipoint_sweep(tmp_path, text)
+    with pytest.raises(ValueError) as info:
+        SweepSpec.from_toml(path)
+    assert str(path) in str(info.value) and key in str(info.value)
+
+
+def test_multipoint_sweep_plans_weights_points_and_starts(tmp_path):
+    """Dotted keys reach the study's objective and its points; the design vector of the study
+    (two rpms, the hover collective, 6 + 6 control points) sizes the start points."""
+    from proprotor_jax.multipoint_config import read_multipoint_config
+    from proprotor_jax.sweeps.bases import read_base
+
+    spec = SweepSpec.from_toml(_multipoint_sweep(
+        tmp_path, '[settings]\nmaxiter = 40\ncruise.oaspl_limit_db = 68.0\n[vary]\n'
+                  'objective.weights = [[0.9, 0.1], [0.2, 0.8]]\nhover.thrust_N = [120.0, 147.1]\n'
+                  '[starts]\nrandom = 1\nseed = 3\n'))
+    tasks = spec.tasks()
+    assert spec.base_kind == "multipoint" and len(tasks) == 4
+    assert tasks[0].name == "t000_objective.weights-0.9-0.1_hover.thrust_N-120_start0"
+    assert len(tasks[0].x0) == 15
+    settings = read_base(spec.base).task_settings(tasks[-1].overrides)
+    base = read_multipoint_config(MULTIPOINT)
+    assert [t.weight for t in settings.objective.terms] == [0.2, 0.8]
+    assert settings.point("hover").thrust_N == 147.1 and settings.point("cruise").oaspl_limit_db == 68.0
+    assert settings.maxiter == 40
+    assert settings.replace(objective=base.objective, points=base.points, maxiter=base.maxiter) == base
+    # the weights and the thrust required change nothing compiled; an OASPL limit does
+    assert read_base(spec.base).task_settings(tasks[-1].varied).compile_key() == base.compile_key()
+    assert settings.compile_key() != base.compile_key()
+
+
+def test_multipoint_sweep_runs_and_reports(tmp_path):
+    """Two tasks in this process: the first reaches the committed front's optimum at its weight
+    (experiments/results/multipoint_bemt, a continuation in the weight; here a cold start from
+    the baseline), the second has a thrust the study rejects and fails, recorded."""
+    path = _multipoint_sweep(tmp_path, 'combine = "zip"\n[vary]\n'
+                                       'objective.weights = [[0.95, 0.05], [0.6, 0.4]]\n'
+                                       'hover.thrust_N = [147.1, -1.0]\n')
+    outcome = run_sweep(path, tmp_path / "out", workers=0, on_event=None, poll_s=0.2)
+    good, bad = "t000_objective.weights-0.95-0.05_hover.thrust_N-147.1", "t001_objective.weights-0.6-0.4_hover.thrust_N--1"
+    assert outcome.converged == (good,) and outcome.failed == (bad,)
+    status = json.loads((tmp_path / "out" / bad / "status.json").read_text())
+    assert "hover.thrust_N" in status["error"] and "thrust_N must be a thrust > 0" in status["error"]
+    committed = json.loads((REPO / "experiments/results/multipoint_bemt/w_0.95/result.json").read_text())
+    row = outcome.rows[0]
+    for point, merit in (("hover", "figure_of_merit"), ("cruise", "efficiency")):
+        assert row[f"{point}.{merit}"] == pytest.approx(committed["final"]["points"][point][merit], abs=2e-6)
+    assert row["stationarity"] <= 1e-6
+    header = (tmp_path / "out" / "results.csv").read_text().splitlines()[0].split(",")
+    assert {"hover.figure_of_merit", "cruise.efficiency", "hover.collective_deg", "x14"} <= set(header)
+    table = (tmp_path / "out" / "results.md").read_text()
+    assert "FM 0.794" in table and "failed: ValueError" in table
+    assert not (tmp_path / "out" / "sweep.png").is_file()  # two varied keys: no figure
+    for name in CLI_FILES:
+        assert (tmp_path / "out" / good / name).is_file()
+
+
+def test_shipped_multipoint_front_sweep_plans_the_weights():
+    spec = SweepSpec.from_toml(REPO / "experiments/sweeps/hover_cruise_front.toml")
+    weights = [dict(t.varied)["objective.weights"] for t in spec.tasks()]
+    assert spec.base_kind == "multipoint" and weights[0] == (0.95, 0.05) and weights[-1] == (0.05, 0.95)
+    assert all(w0 + w1 == pytest.approx(1.0) for w0, w1 in weights)
+
+
 def test_worker_environment_limits_threads():
     one = worker_environment(1)
     assert one["PROPROTOR_JAX_THREADS"] == "1" and "--xla_cpu_multi_thread_eigen=false" in one["XLA_FLAGS"]

@@ -1,31 +1,35 @@
 """Sweep files: what a study varies around one case, read from TOML into typed, frozen objects.
 
-A sweep file names a base case config and what varies; every combination is one task, one
-optimization with its own folder. Sections (unknown sections and keys are an error):
+A sweep file names a base config (a single-point case or a multi-point study) and what varies;
+every combination is one task, one optimization with its own folder. Sections (unknown
+sections and keys are an error):
 
 ``[sweep]``
-    ``base`` (required): the case config, a path relative to the sweep file or a case name of
+    ``base`` (required): the config, a path relative to the sweep file or a case name of
     ``experiments/`` ("case1"); ``name`` (default: the file's stem); ``description``;
     ``combine``: "grid" (default, every combination of the ``[vary]`` lists) or "zip" (the
     lists side by side, all of one length).
 ``[settings]``
-    CaseSettings fields fixed for every task (e.g. ``maxiter = 100``), over the base config.
+    settings fixed for every task (e.g. ``maxiter = 100``), over the base config: the keys of
+    :mod:`proprotor_jax.sweeps.bases` (CaseSettings fields for a case; for a multi-point
+    study its own fields, ``objective.weights`` and ``<point>.<field>``).
 ``[vary]``
-    CaseSettings fields, each with a non-empty list of values (``oaspl_reduction_db = [8.0,
-    12.0]``; a tuple field takes a list of lists: ``rpm_bounds = [[3000.0, 9000.0], [4000.0,
-    9000.0]]``).
+    the same keys, each with a non-empty list of values (``oaspl_reduction_db = [8.0,
+    12.0]``; a tuple setting takes a list of lists: ``rpm_bounds = [[3000.0, 9000.0], [4000.0,
+    9000.0]]``, ``objective.weights = [[0.9, 0.1], [0.5, 0.5]]``).
 ``[starts]``
-    start points of the optimizer in the scaled design box [0, 1]^N (N = 1 + 2 n_cp: rpm and
-    the base config's n_cp chord and n_cp twist control points, each scaled by its bounds; 13
-    for the study): ``random`` seeded uniform points (``seed``, default 0) in
+    start points of the optimizer in the scaled design box [0, 1]^N (N: the length of the
+    base's design vector; for a case 1 + 2 n_cp, rpm and the n_cp chord and n_cp twist control
+    points, each scaled by its bounds, 13 for the study; for a multi-point study also an rpm
+    and a collective per point where it has them): ``random`` seeded uniform points (``seed``, default 0) in
     ``[low, high]^N`` (default [0, 1]), ``points`` listed points,
     ``include_initial`` (default false) the case's initial design first. Without ``[starts]``
     every task starts from the case's initial design.
 
 Tasks are the ``[vary]`` combinations (outer) times the starts (inner), named ``t<index>``
 with the varied values and the start appended (``t003_oaspl_reduction_db-16``,
-``t002_start2``). Values of the settings are checked when a task runs (a value CaseSettings
-rejects makes that task fail, recorded, while the others go on); the file's structure, its
+``t002_start2``). Values of the settings are checked when a task runs (a value the settings
+reject makes that task fail, recorded, while the others go on); the file's structure, its
 key names and the start points are checked here: ValueError naming the file and the key.
 """
 
@@ -40,20 +44,12 @@ import re
 import numpy as np
 
 from ..problem import experiments_dir
-from ..settings import CaseSettings, json_compatible, read_toml
+from ..settings import json_compatible, read_toml
+from .bases import PATH_FIELDS, SweepBase, read_base
 
-#: settings a sweep may not set: the name identifies the case (result.json "case"); the rotor
-#: is the base config's [rotor] table
-FIXED_FIELDS = ("name", "rotor")
-#: settings whose string values are paths (resolved relative to the sweep file)
-PATH_FIELDS = ("initial_design", "reference_design")
-
-#: CaseSettings field -> its type's spelling ("float", "tuple | None", ...)
-_FIELD_TYPES = {f.name: f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
-                for f in dataclasses.fields(CaseSettings)}
 _SECTIONS = {
     "sweep": ("base", "name", "description", "combine"),
-    "settings": None,  # CaseSettings fields
+    "settings": None,  # settings of the base config (proprotor_jax.sweeps.bases)
     "vary": None,
     "starts": ("random", "seed", "low", "high", "points", "include_initial"),
 }
@@ -91,8 +87,8 @@ class StartPoints:
 class SweepTask:
     """One optimization of a sweep.
 
-    Fields: index (position in the sweep), name (its folder's name), overrides (CaseSettings
-    field -> value over the base config, the fixed ``[settings]`` and this task's varied
+    Fields: index (position in the sweep), name (its folder's name), overrides (setting key
+    -> value over the base config, the fixed ``[settings]`` and this task's varied
     values), varied (the ``[vary]`` values of this task, in the file's key order), start (index
     of its start point, None without ``[starts]``) and x0 (the scaled start point, None for the
     case's initial design).
@@ -116,9 +112,10 @@ class SweepTask:
 class SweepSpec:
     """A sweep file, read and checked (:meth:`from_toml`).
 
-    Fields: path (the sweep file), name, description, base (the resolved case config path),
-    settings (fixed overrides), vary ((field, values) pairs), combine ("grid" or "zip") and
-    starts (StartPoints, or None: every task starts at the case's initial design).
+    Fields: path (the sweep file), name, description, base (the resolved config path),
+    settings (fixed overrides), vary ((key, values) pairs), combine ("grid" or "zip"), starts
+    (StartPoints, or None: every task starts at the base's initial design) and base_kind
+    ("case" or "multipoint").
     """
 
     path: str
@@ -129,6 +126,7 @@ class SweepSpec:
     vary: tuple = ()
     combine: str = "grid"
     starts: StartPoints | None = None
+    base_kind: str = "case"
 
     def __post_init__(self):
         where = f"sweep {self.path!r}"
@@ -149,30 +147,32 @@ class SweepSpec:
         path = pathlib.Path(path)
         where = f"sweep {str(path)!r}"
         data = read_toml(path, kind="sweep")
-        _check_layout(data, where)
         head = data.get("sweep", {})
-        if "base" not in head:
+        if not isinstance(head, dict) or "base" not in head:
             raise ValueError(f"{where}: sweep.base is required (a case config path or case name)")
-        base, base_settings = _resolve_base(head["base"], path, where)
+        base = _resolve_base(head["base"], path, where)
+        for section in ("settings", "vary"):
+            if isinstance(data.get(section), dict):
+                data[section] = _dotted(data[section])
+        _check_layout(data, where, base)
         for key in ("name", "description", "combine"):
             if key in head and not isinstance(head[key], str):
                 raise ValueError(f"{where}: sweep.{key} must be a string, got {head[key]!r}")
-        settings = tuple((k, _setting_value(v, k, "settings", path))
+        settings = tuple((k, _setting_value(v, k, "settings", path, base))
                          for k, v in data.get("settings", {}).items())
         vary = []
         for key, values in data.get("vary", {}).items():
             if not isinstance(values, list) or not values:
                 raise ValueError(f"{where}: vary.{key} must be a non-empty list of values, "
                                  f"got {values!r}")
-            vary.append((key, tuple(_setting_value(v, key, "vary", path) for v in values)))
+            vary.append((key, tuple(_setting_value(v, key, "vary", path, base) for v in values)))
         overlap = sorted({k for k, _ in settings} & {k for k, _ in vary})
         if overlap:
             raise ValueError(f"{where}: {overlap} both fixed in [settings] and varied in [vary]")
-        num_variables = 1 + 2 * base_settings.rotor.num_control_points
-        starts = _read_starts(data["starts"], where, num_variables) if "starts" in data else None
-        return cls(path=str(path), name=head.get("name", path.stem), base=base,
+        starts = _read_starts(data["starts"], where, base.num_variables) if "starts" in data else None
+        return cls(path=str(path), name=head.get("name", path.stem), base=base.path,
                    description=head.get("description", ""), settings=settings, vary=tuple(vary),
-                   combine=head.get("combine", "grid"), starts=starts)
+                   combine=head.get("combine", "grid"), starts=starts, base_kind=base.kind)
 
     def tasks(self) -> tuple:
         """Every task of the sweep (SweepTask), in order: combinations outer, starts inner."""
@@ -194,11 +194,23 @@ class SweepSpec:
         return tuple(tasks)
 
 
-def _check_layout(data: dict, where: str) -> None:
+def _dotted(table: dict, prefix: str = "") -> dict:
+    """A TOML table with its dotted keys (nested tables: ``hover.thrust_N = ...``) as flat
+    "a.b" keys."""
+    flat = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            flat.update(_dotted(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def _check_layout(data: dict, where: str, base: SweepBase) -> None:
     unknown = sorted(set(data) - set(_SECTIONS))
     if unknown:
         raise ValueError(f"{where}: unknown sections or keys {unknown} (sections: {list(_SECTIONS)})")
-    fields = {f.name for f in dataclasses.fields(CaseSettings)}
+    settable = base.key_kinds
     for section, allowed in _SECTIONS.items():
         if section not in data:
             continue
@@ -207,35 +219,39 @@ def _check_layout(data: dict, where: str) -> None:
             raise ValueError(f"{where}: {section} must be a [{section}] table")  # noqa: TRY004
         keys = set(data[section])
         if allowed is None:
-            bad = sorted(keys - fields) + sorted(keys & set(FIXED_FIELDS))
+            bad = sorted(keys - set(settable))
             if bad:
-                raise ValueError(f"{where}: {section}: {bad} are not case settings a sweep may "
-                                 f"set (CaseSettings fields other than {list(FIXED_FIELDS)})")
+                what = ("CaseSettings fields" if base.kind == "case" else
+                        "settings of the multi-point study: its fields, objective.weights and "
+                        "<point>.<field>")
+                raise ValueError(f"{where}: {section}: {bad} are not settings a sweep may set "
+                                 f"({what}, other than {list(base.fixed_keys())}); "
+                                 f"known: {sorted(settable)}")
         elif keys - set(allowed):
             raise ValueError(f"{where}: {section}: unknown keys {sorted(keys - set(allowed))} "
                              f"(known: {list(allowed)})")
 
 
-def _resolve_base(base, path: pathlib.Path, where: str) -> tuple:
-    """(the base config's path, its settings): a path (with a suffix) relative to the sweep
-    file, or (in a source checkout) a case name of experiments/; its settings are read once
-    here so that a broken base config fails before any task runs, naming its file."""
+def _resolve_base(base, path: pathlib.Path, where: str) -> SweepBase:
+    """The base config: a path (with a suffix) relative to the sweep file, or (in a source
+    checkout) a case name of experiments/; read once here so that a broken base config fails
+    before any task runs, naming its file."""
     if not isinstance(base, str) or not base:
         raise ValueError(f"{where}: sweep.base must be a config path or case name, got {base!r}")
     p = pathlib.Path(base)
     candidate = (path.parent / p).resolve() if p.suffix else experiments_dir() / f"{base}.toml"
     if not candidate.is_file():
         raise ValueError(f"{where}: sweep.base: no config at {str(candidate)!r}")
-    return str(candidate), CaseSettings.from_toml(candidate)
+    return read_base(candidate)
 
 
-def _setting_value(value, key: str, section: str, path: pathlib.Path):
-    """A TOML value as a CaseSettings value, checked against the field's type (ValueError
+def _setting_value(value, key: str, section: str, path: pathlib.Path, base: SweepBase):
+    """A TOML value as a settings value, checked against the key's kind (ValueError
     naming the file and key): arrays as (nested) tuples for the tuple fields, numbers for the
     float fields, design paths resolved relative to the sweep file. The value's range is the
     settings' own check, when the task runs."""
     where = f"sweep {str(path)!r}: {section}.{key}"
-    kind = _FIELD_TYPES[key].split(" | ")[0]  # "float | None": None has no TOML spelling
+    kind = base.key_kinds[key]  # "float | None" is "float": None has no TOML spelling
     if kind == "tuple":
         if not isinstance(value, list):
             what = "a list of lists, one per task" if section == "vary" else "a list"
@@ -246,7 +262,7 @@ def _setting_value(value, key: str, section: str, path: pathlib.Path):
         raise ValueError(f"{where}: a {kind} setting, got {value!r}")
     if isinstance(value, float) and not math.isfinite(value):
         raise ValueError(f"{where}: {value} is not finite")
-    if key in PATH_FIELDS and value != "baseline":
+    if base.kind == "case" and key in PATH_FIELDS and value != "baseline":
         p = pathlib.Path(value)
         return str(p if p.is_absolute() else (path.parent / p).resolve())
     return value

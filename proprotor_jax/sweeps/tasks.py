@@ -25,6 +25,7 @@ import socket
 import time
 import traceback
 
+from .bases import read_base
 from .spec import SweepTask
 
 STATUS_FILE = "status.json"
@@ -38,7 +39,9 @@ def run_task(task: SweepTask, folder, base_config: str) -> dict:
     Args:
         task: the SweepTask (its overrides apply over ``base_config``; x0 its start point).
         folder: the task's folder (created); must be visible to the caller.
-        base_config: path of the base case config (TOML).
+        base_config: path of the base config (TOML): a single-point case
+            (:func:`proprotor_jax.cli.optimize_to_folder`) or a multi-point study
+            (:func:`proprotor_jax.multipoint_run.optimize_multipoint_to_folder`).
     Returns:
         The status record written to ``folder/status.json``: status ("finished" or
         "failed"), task (the name), wall_time_s of this attempt, attempt (1 for the first
@@ -46,7 +49,7 @@ def run_task(task: SweepTask, folder, base_config: str) -> dict:
         error ("Type: message") and traceback.
     """
     from ..cli import optimize_to_folder
-    from ..problem import case_settings
+    from ..multipoint_run import optimize_multipoint_to_folder
 
     t0 = time.perf_counter()
     folder = pathlib.Path(folder)
@@ -54,9 +57,10 @@ def run_task(task: SweepTask, folder, base_config: str) -> dict:
     attempt = _record_attempt(folder)
     status = {"task": task.name, "attempt": attempt}
     try:
-        settings = case_settings(base_config, **dict(task.overrides))
-        _, record = optimize_to_folder(settings, folder, x0=task.x0, resume=True, progress=False,
-                                       announce=False)
+        base = read_base(base_config)
+        settings = base.task_settings(task.overrides)
+        run = optimize_to_folder if base.kind == "case" else optimize_multipoint_to_folder
+        _, record = run(settings, folder, x0=task.x0, resume=True, progress=False, announce=False)
         status.update(status="finished", success=bool(record["success"]),
                       iterations=int(record["iterations"]), objective=float(record["objective"]))
     except Exception as exc:  # noqa: BLE001 - a task's failure is its result, not the sweep's end
