@@ -198,34 +198,54 @@ def test_configs_differ_from_their_sources_only_where_stated():
     )
 
 
-def test_lattice_sections_rejects_strips_off_the_stations():
+def test_lattice_sections_interpolate_strips_to_the_stations():
+    """Strips off the stations (tip-clustered, fewer than the stations): alpha and Gamma linear
+    in r on the strips are reproduced at the stations inside the strips' span, and held beyond
+    it; strips at the stations give their own values; a strip_radii that does not fit is named."""
     rotor = pj.rotor_from_design(pj.baseline_design(), num_stations=20)
+    radii = np.asarray(rotor.radii)
+    strips = radii[0] + (radii[-1] - radii[0]) * np.sin(np.linspace(0.05, 1.0, 12) * np.pi / 2)
+    line = lambda r, a, b: a + b * r  # noqa: E731
     fake = types.SimpleNamespace(
-        rotor_alpha=np.zeros((4, 1, 12)),
-        rotor_gamma=np.zeros((4, 1, 12)),
-        strip_radii=np.linspace(0.05, 0.3, 12),
-        omega=700.0,
-        steps_per_revolution=4,
+        rotor_alpha=np.broadcast_to(line(strips, 0.02, 0.3), (4, 1, 12)),
+        rotor_gamma=np.broadcast_to(line(strips, 0.5, 2.0), (4, 1, 12)),
+        strip_radii=strips, omega=700.0, steps_per_revolution=4,
     )
-    with pytest.raises(ValueError, match="strips"):
+    sections = ac.lattice_sections(rotor, fake)
+    inside = (radii >= strips[0]) & (radii <= strips[-1])
+    np.testing.assert_allclose(np.asarray(sections.alpha)[inside], line(radii, 0.02, 0.3)[inside], rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(sections.alpha)[~inside], line(strips[0], 0.02, 0.3), rtol=1e-12)
+    swirl = 3 * line(radii, 0.5, 2.0) / (4 * np.pi * radii)
+    phi = np.asarray(rotor.twist) - np.asarray(sections.alpha)
+    np.testing.assert_allclose(np.asarray(sections.speed)[inside],
+                               ((700.0 * radii - swirl) / np.cos(phi))[inside], rtol=1e-12)
+    on = types.SimpleNamespace(rotor_alpha=np.broadcast_to(np.sin(radii), (4, 1, 20)),
+                               rotor_gamma=np.broadcast_to(np.cos(radii), (4, 1, 20)),
+                               strip_radii=radii, omega=700.0, steps_per_revolution=4)
+    np.testing.assert_array_equal(np.asarray(ac.lattice_sections(rotor, on).alpha), np.sin(radii))
+    fake.strip_radii = strips[:-1]
+    with pytest.raises(ValueError, match="strip_radii"):
         ac.lattice_sections(rotor, fake)
-    fake.rotor_alpha, fake.rotor_gamma = np.zeros((4, 1, 20)), np.zeros((4, 1, 20))
-    fake.strip_radii = np.asarray(rotor.radii) * 1.01
-    with pytest.raises(ValueError, match="stations"):
+    fake.rotor_alpha = np.zeros((4, 12))
+    with pytest.raises(ValueError, match="rotor run"):
         ac.lattice_sections(rotor, fake)
 
 
 @pytest.mark.slow  # one reverse-mode compilation of the lattice with F1A and BPM
-def test_lattice_total_dba_gradient_matches_central_differences():
+@pytest.mark.parametrize("strips", [{}, {"span_spacing": "tip_cosine", "num_stations": 12}],
+                         ids=["at stations", "tip-clustered"])
+def test_lattice_total_dba_gradient_matches_central_differences(strips):
     """Model "uvlm" (1 revolution x 12 steps, 2 chordwise panels: a coarse lattice, the same
-    code path as case5_total_noise): the total dBA row vs central differences in rpm and a
-    twist control point."""
+    code path as case5_total_noise), with one strip per station and with tip-clustered strips
+    (the broadband sections interpolated to the stations): the total dBA row vs central
+    differences in rpm and a twist control point."""
     prob = DesignProblem.from_case(
         "case5_total_noise",
         num_revolutions=1,
         steps_per_revolution=12,
         num_chordwise_panels=2,
         concavity=False,
+        **strips,
     )
     directions = {"rpm": np.eye(13)[0], "twist_cp[3]": np.eye(13)[10]}
     _constraint_study(prob, X_UNTIED, directions, rtol=1e-5)

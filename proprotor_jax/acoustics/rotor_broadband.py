@@ -422,31 +422,34 @@ def lattice_sections(rotor, result) -> BladeSections:
     agrees with 2 Gamma / (cl c) to 0.6 % outboard of r/R = 0.3 (4-17 % at the four innermost
     stations, where W is lowest; experiments/validate_dji9443_noise.py).
 
+    The sections are the rotor's stations. Where the lattice's strips are not at the stations
+    (``LatticeNumerics(span_spacing="tip_cosine")``, or another strip count), the strips' mean
+    alpha and Gamma are interpolated linearly in radius to the stations (held constant beyond
+    the outermost strips); where they are, the interpolation returns the strips' values.
+
     Args:
-        rotor: the :class:`proprotor_jax.Rotor` the lattice ran (one strip per station: the
-            default ``span_spacing``).
+        rotor: the :class:`proprotor_jax.Rotor` the lattice ran.
         result: the run's :class:`proprotor_jax.uvlm.UVLMResult` (``rotor_alpha``,
-            ``rotor_gamma`` (N, S, n), ``omega``, ``steps_per_revolution``).
+            ``rotor_gamma`` (N, S, n_strips), ``strip_radii`` (n_strips,), ``omega``,
+            ``steps_per_revolution``).
     Returns:
-        :class:`BladeSections` with (n,) arrays (element widths from the rotor's segments).
+        :class:`BladeSections` with (n,) arrays at the n stations (element widths from the
+        rotor's segments).
     Raises:
-        ValueError: the run has no rotor, or its strips are not the rotor's stations.
+        ValueError: the run has no rotor, or its strip radii do not match its strips.
     """
     s = int(result.steps_per_revolution)
-    n = rotor.num_stations
     if s <= 0 or np.ndim(result.rotor_alpha) != 3:
         raise ValueError("result: lattice_sections needs a rotor run (rotor_alpha (N, S, n))")
-    if np.shape(result.rotor_alpha)[-1] != n:
-        raise ValueError(
-            f"result: {np.shape(result.rotor_alpha)[-1]} lattice strips, the rotor has {n} "
-            "stations (run the lattice with one strip per station)"
-        )
-    strips = as_concrete_array(result.strip_radii, "result.strip_radii")
-    radii = as_concrete_array(rotor.radii, "rotor.radii")
-    if strips is not None and radii is not None and not np.allclose(strips, radii, rtol=1e-9):
-        raise ValueError("result: the lattice strips are not at the rotor's stations")
-    alpha = jnp.mean(result.rotor_alpha[-s:], axis=(0, 1))
-    gamma = jnp.mean(result.rotor_gamma[-s:], axis=(0, 1))
+    strips = jnp.asarray(result.strip_radii)
+    if strips.shape != np.shape(result.rotor_alpha)[-1:]:
+        raise ValueError(f"result: strip_radii has shape {strips.shape}, the run has "
+                         f"{np.shape(result.rotor_alpha)[-1]} strips")
+    # the mean over the last revolution and the stored blades, per strip, then at the stations
+    # (the tip-clustered strips of the converged lattice mesh are not at the stations: without
+    # this their values would be paired with other radii, chords and spans)
+    alpha = jnp.interp(rotor.radii, strips, jnp.mean(result.rotor_alpha[-s:], axis=(0, 1)))
+    gamma = jnp.interp(rotor.radii, strips, jnp.mean(result.rotor_gamma[-s:], axis=(0, 1)))
     phi = rotor.twist - alpha
     swirl = rotor.num_blades * gamma / (4.0 * jnp.pi * rotor.radii)
     speed = (result.omega * rotor.radii - swirl) / jnp.cos(phi)
