@@ -199,7 +199,8 @@ def rotor_aerodynamics(rotor, omega, settings: CaseSettings, details: bool = Fal
                                         convection_core_radius=settings.convection_core_radius,
                                         span_spacing=settings.span_spacing,
                                         span_strips=(None if settings.span_spacing == "stations"
-                                                     else settings.num_stations))
+                                                     else settings.num_stations),
+                                        checkpoint_steps=settings.checkpoint_steps)
         # the sections' camber line ([rotor] camber; None: flat, the program of a flat case
         # unchanged): the lattice's lift comes from it, the polar gives drag and stall only
         camber = settings.rotor.camber_lines(rotor.num_stations)

@@ -41,8 +41,9 @@ def record_case_settings(settings, path: pathlib.Path, resume: bool) -> None:
         # the study's rotor; one from before [rotor] camber for flat sections)
         stored = _with_defaults(stored, type(settings)().to_json())
         a, b = comparable_case_settings(stored, path.parent), comparable_case_settings(current, path.parent)
-        # the iteration limit and method may change between passes; the problem may not
-        refuse_changed_settings(a, b, path.parent, ignore=("maxiter", "method"))
+        # the iteration limit, the method and the gradient's memory policy may change between
+        # passes; the problem may not
+        refuse_changed_settings(a, b, path.parent, ignore=("maxiter", "method", "checkpoint_steps"))
     path.write_text(json.dumps(current, indent=2) + "\n")
 
 

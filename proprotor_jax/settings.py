@@ -670,6 +670,9 @@ class CaseSettings:
     # smoothing radius [m] of the free wake's convection (uvlm.LatticeNumerics.convection_core_radius):
     # None, the segments' own cores. Fine tip strips need it for a smooth response (docs/studies.md)
     convection_core_radius: float | None = None
+    # recompute each lattice time step in the reverse pass instead of storing its intermediates
+    # (uvlm.LatticeNumerics.checkpoint_steps): less memory for gradients, the same values
+    checkpoint_steps: bool = False
     # optimizer
     method: str = "slsqp"
     maxiter: int = 300
@@ -722,6 +725,8 @@ class CaseSettings:
             value = getattr(self, name)
             if value is not None and not (_is_number(value) and value > 0):
                 raise ValueError(f"{name} must be None or a positive finite number [m], got {value!r}")
+        if not isinstance(self.checkpoint_steps, bool):
+            raise ValueError(f"checkpoint_steps must be true or false, got {self.checkpoint_steps!r}")  # noqa: TRY004
         if not isinstance(self.wing_geometry, WingConfig):
             raise ValueError(f"wing_geometry must be a WingConfig (a [wing] table), "  # noqa: TRY004
                              f"got {type(self.wing_geometry)}")

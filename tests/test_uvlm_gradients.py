@@ -79,6 +79,26 @@ def test_gradients_coarse_free_wake_with_wing():
            (1e-4, 1e-5, 1e-6), VARIANT_DIRECTIONS)
 
 
+@pytest.mark.parametrize("wing", [None, pytest.param(True, marks=pytest.mark.slow)], ids=["rotor", "wing"])
+def test_checkpointed_steps_give_the_values_and_gradients_of_stored_steps(wing):
+    """LatticeNumerics(checkpoint_steps=True) (the reverse pass recomputes each time step from
+    its carry), on a coarse rotor and (slow: two more reverse compilations of the coupled
+    solve) on case 6's path: the same values to the bit and the same reverse-mode gradients to
+    rounding as the stored steps, whose gradients the FD studies above check."""
+    x0 = jnp.asarray(np.concatenate([[float(BASE.omega)], CHORD, np.asarray(BASE.twist_cp)]))
+    out = {}
+    for checkpoint in (False, True):
+        f = _make(4, 1, 6, wake_chunks=1, initial_wake_revolutions=0.5,
+                  wing=_case6_wing(4, 1) if wing else None, checkpoint_steps=checkpoint)
+        value, vjp = jax.vjp(f, x0)
+        out[checkpoint] = (np.asarray(value), np.stack([np.asarray(vjp(jnp.asarray(ct))[0])
+                                                        for ct in ([1.0, 0.0], [0.0, 1.0])]))
+    np.testing.assert_array_equal(out[True][0], out[False][0])
+    np.testing.assert_allclose(out[True][1], out[False][1], rtol=1e-11, atol=0.0)
+    with pytest.raises(ValueError, match="checkpoint_steps"):
+        pj.uvlm.LatticeNumerics(checkpoint_steps="yes")
+
+
 def _make_oaspl(num_stations, revs, spr, wing=None, **numerics):
     from proprotor_jax.acoustics import unsteady_rotor_oaspl
 

@@ -126,6 +126,12 @@ class LatticeNumerics(eqx.Module):
         block: target block size of the Biot-Savart kernel (int >= 1; default 64).
         snapshot_steps: step indices (ints >= 0; default none) at which the run keeps the wake
             (:attr:`.UVLMResult.snapshots`, for :mod:`.vtk`).
+        checkpoint_steps: in a reverse pass (gradients), recompute each time step's
+            intermediate arrays (influence blocks, factorizations, induced velocities) from the
+            step's carry instead of keeping them from the forward pass (``jax.checkpoint`` of
+            the scanned step): memory falls to the carry (wakes and circulations) per step plus
+            one step's intermediates, for about one more forward pass of work in the gradient
+            (bool; default False). The values are the same; gradients agree to rounding.
 
     Raises ValueError naming the field for a concrete value out of its range or of the wrong
     kind (traced numeric fields are not checked); an unknown field raises TypeError.
@@ -154,6 +160,7 @@ class LatticeNumerics(eqx.Module):
     wake_chunks: int | None = eqx.field(default=None, static=True)
     block: int = eqx.field(default=64, static=True)
     snapshot_steps: tuple = eqx.field(default=(), static=True, converter=_as_tuple)
+    checkpoint_steps: bool = eqx.field(default=False, static=True)
 
     def __check_init__(self):
         self._check_counts()
@@ -190,6 +197,7 @@ class LatticeNumerics(eqx.Module):
         _check_choice(self.initial_wake, "initial_wake", INITIAL_WAKES, allow_none=True)
         _check_switch(self.free_wake, "free_wake")
         _check_switch(self.symmetry, "symmetry", allow_none=True)
+        _check_switch(self.checkpoint_steps, "checkpoint_steps")
 
     def _check_regularization(self):
         if self.core_radius is not None:

@@ -349,7 +349,8 @@ def simulate(rotor: Rotor | None = None, wing: Wing | None = None, *, v_inf, ome
                         max_wake_rows=None if n.max_wake_rows is None else int(n.max_wake_rows),
                         span_strips=None if n.span_strips is None else int(n.span_strips),
                         span_spacing=n.span_spacing, block=int(n.block),
-                        snapshot_steps=tuple(int(k) for k in n.snapshot_steps))
+                        snapshot_steps=tuple(int(k) for k in n.snapshot_steps),
+                        checkpoint_steps=bool(n.checkpoint_steps))
     return _compiled_run(rotor, wing, air, corrections,
                          None if camber is None else jnp.asarray(camber, dtype=jnp.float64), numbers, config)
 
@@ -483,6 +484,7 @@ class _RunConfig:
     span_spacing: str
     block: int
     snapshot_steps: tuple
+    checkpoint_steps: bool = False
 
 
 class _Flow(NamedTuple):
@@ -675,6 +677,8 @@ def _march(ctx: StepContext, geoms0, wakes0, gam0, bounds, num_initial, config: 
                       else truncate_wake(w, cap) for w in carry[0])
         carry = (wakes, carry[1], carry[2])
         step = make_step(ctx, [cap] * len(groups), num_initial)
+        if config.checkpoint_steps:  # the reverse pass recomputes a step from its carry
+            step = jax.checkpoint(step)
         carry, out = jax.lax.scan(step, carry, jnp.arange(start, end))
         outs.append(out)
         if end in snap:
