@@ -111,8 +111,9 @@ def table() -> str:
             "20 uniform strips (case 5 at the new case-4 optimum; case 6 at the 17th iterate of a run from "
             "there that stalled with the polar's default rule between Reynolds rows, its own run using the "
             "kink-free \"tensor\" rule): their iterations and times are those of "
-            "the warm-started runs, their first rpm and efficiency the reference design's. The "
-            "case5_total_noise cases and apc10x5_uvlm are on 20 uniform strips.")
+            "the warm-started runs, their first rpm and efficiency the reference design's. "
+            "case5_total_noise runs on that mesh too, with the \"tensor\" rule, warm-started at the "
+            "case-5 optimum; case5_total_noise_10db and apc10x5_uvlm are on 20 uniform strips.")
     return head + "\n" + "\n".join(row(c) for c in CASES) + "\n" + note
 
 

@@ -11,6 +11,7 @@ Budget: ~2.5 min on 2 cores (three BEMT + F1A + BPM compilations); the lattice t
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import types
 
@@ -178,9 +179,9 @@ def test_bad_noise_settings_name_the_file_and_key(tmp_path, line, key):
 
 def test_configs_differ_from_their_sources_only_where_stated():
     """case5_total_noise = case5 + noise_metric + a warm start at the case-5 optimum with the
-    baseline as the reference, on the 20 uniform strips case 5 had when it was run (case 5 is now
-    on 40 tip-clustered strips; the total-noise cases have not been rerun on them);
-    case1_total_noise = that with model "bemt" from the baseline."""
+    baseline as the reference + the polar's "tensor" rule (as case 6), on case 5's mesh;
+    case1_total_noise = that with model "bemt" from the baseline, on the 20 stations and the
+    default polar rule of the BEMT cases."""
     from proprotor_jax.problem import case_settings
 
     base = case_settings("case5")
@@ -190,11 +191,12 @@ def test_configs_differ_from_their_sources_only_where_stated():
     assert total == base.replace(
         name="case5_total_noise", description=total.description, noise_metric="total_dba",
         initial_design=total.initial_design, reference_design="baseline",
-        num_stations=20, span_spacing="stations", convection_core_radius=None,
+        rotor=dataclasses.replace(base.rotor, reynolds_interpolation="tensor"),
     )
     assert bemt == total.replace(
         name="case1_total_noise", description=bemt.description, model="bemt",
-        initial_design="baseline", reference_design=None,
+        initial_design="baseline", reference_design=None, rotor=base.rotor,
+        num_stations=20, span_spacing="stations", convection_core_radius=None,
     )
 
 

@@ -44,16 +44,20 @@ def _config(tmp_path, rotor=ROTOR, name="rotor.toml", extra=""):
     return path
 
 
+#: the case configs with the polar's "tensor" rule between its Reynolds rows
+TENSOR_RULE_CASES = ("case6", "case5_total_noise")
+
+
 def test_repository_configs_describe_the_study_rotor():
     """Every case config has the study's rotor; it equals RotorConfig() but for the polar's
     path (experiments/data instead of the package copy), whose contents are the same, and for
-    case 6's rule between the polar's Reynolds rows ("tensor": the default stalled SLSQP there,
-    docs/studies.md)."""
+    the rule between the polar's Reynolds rows of TENSOR_RULE_CASES ("tensor": the default
+    stalled SLSQP on case 6, docs/studies.md)."""
     for path in sorted(EXPERIMENTS.glob("case*.toml")):
         if "[rotor]" not in path.read_text():
             continue  # experiments/case5_total_noise.toml until its run ends
         rotor = CaseSettings.from_toml(path).rotor
-        rule = "tensor" if path.stem == "case6" else "pchip"
+        rule = "tensor" if path.stem in TENSOR_RULE_CASES else "pchip"
         assert rotor == RotorConfig(polar=str(EXPERIMENTS / "data" / "naca0012_neuralfoil_360.csv"),
                                     reynolds_interpolation=rule), path
         assert pathlib.Path(rotor.polar).read_bytes() == pathlib.Path(RotorConfig().polar).read_bytes()
