@@ -79,11 +79,11 @@ def test_gradients_coarse_free_wake_with_wing():
            (1e-4, 1e-5, 1e-6), VARIANT_DIRECTIONS)
 
 
-@pytest.mark.parametrize("wing", [None, pytest.param(True, marks=pytest.mark.slow)], ids=["rotor", "wing"])
+@pytest.mark.slow  # two forward and two reverse compilations per variant, for an option that is off by default
+@pytest.mark.parametrize("wing", [None, True], ids=["rotor", "wing"])
 def test_checkpointed_steps_give_the_values_and_gradients_of_stored_steps(wing):
     """LatticeNumerics(checkpoint_steps=True) (the reverse pass recomputes each time step from
-    its carry), on a coarse rotor and (slow: two more reverse compilations of the coupled
-    solve) on case 6's path: the same values to the bit and the same reverse-mode gradients to
+    its carry), on a coarse rotor and on case 6's path: the same values to the bit and the same reverse-mode gradients to
     rounding as the stored steps, whose gradients the FD studies above check."""
     x0 = jnp.asarray(np.concatenate([[float(BASE.omega)], CHORD, np.asarray(BASE.twist_cp)]))
     out = {}
