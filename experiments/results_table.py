@@ -112,8 +112,9 @@ def table() -> str:
             "there that stalled with the polar's default rule between Reynolds rows, its own run using the "
             "kink-free \"tensor\" rule): their iterations and times are those of "
             "the warm-started runs, their first rpm and efficiency the reference design's. "
-            "case5_total_noise runs on that mesh too, with the \"tensor\" rule, warm-started at the "
-            "case-5 optimum; case5_total_noise_10db and apc10x5_uvlm are on 20 uniform strips.")
+            "The case5_total_noise cases run on that mesh too, with the \"tensor\" rule, warm-started "
+            "at the case-5 optimum and at the 10 dB case's former optimum; apc10x5_uvlm is on 20 "
+            "uniform strips.")
     return head + "\n" + "\n".join(row(c) for c in CASES) + "\n" + note
 
 

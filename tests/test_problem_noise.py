@@ -181,7 +181,8 @@ def test_configs_differ_from_their_sources_only_where_stated():
     """case5_total_noise = case5 + noise_metric + a warm start at the case-5 optimum with the
     baseline as the reference + the polar's "tensor" rule (as case 6), on case 5's mesh;
     case1_total_noise = that with model "bemt" from the baseline, on the 20 stations and the
-    default polar rule of the BEMT cases."""
+    default polar rule of the BEMT cases; case5_total_noise_10db = case5_total_noise with the
+    limit 10 dB below the baseline, warm-started at its own optimum on the former mesh."""
     from proprotor_jax.problem import case_settings
 
     base = case_settings("case5")
@@ -198,6 +199,10 @@ def test_configs_differ_from_their_sources_only_where_stated():
         initial_design="baseline", reference_design=None, rotor=base.rotor,
         num_stations=20, span_spacing="stations", convection_core_radius=None,
     )
+    tight = case_settings("case5_total_noise_10db")
+    assert tight.initial_design.endswith("case5_total_noise_10db_20_uniform_strips.json")
+    assert tight == total.replace(name="case5_total_noise_10db", description=tight.description,
+                                  oaspl_reduction_db=10.0, initial_design=tight.initial_design)
 
 
 def test_lattice_sections_interpolate_strips_to_the_stations():

@@ -45,7 +45,7 @@ def _config(tmp_path, rotor=ROTOR, name="rotor.toml", extra=""):
 
 
 #: the case configs with the polar's "tensor" rule between its Reynolds rows
-TENSOR_RULE_CASES = ("case6", "case5_total_noise")
+TENSOR_RULE_CASES = ("case6", "case5_total_noise", "case5_total_noise_10db")
 
 
 def test_repository_configs_describe_the_study_rotor():
