@@ -1,6 +1,6 @@
 """Tonal and broadband shares of the noise at the committed total-noise optima (study microphone).
 
-For the initial design and the final designs of the committed results of one model,
+For the reference design (the baseline) and the final designs of the committed results of one model,
 experiments/results/{case1, case1_total_noise, case1_total_noise_10db} (BEMT) or {case5,
 case5_total_noise, case5_total_noise_10db} (vortex lattice): the model at the case's operating
 point, then the compact-F1A tonal and the BPM broadband noise (tripped, round tip, 32 emission
@@ -72,7 +72,10 @@ def main():
     # none of their own); the total-noise case's model settings
     settings = case_settings(cases[1])
     records = {c: json.loads((RESULTS / c / "result.json").read_text()) for c in cases}
-    rows = {"initial design": breakdown(settings, design_of(records[cases[0]]["initial"], settings))}
+    # the reference design (the baseline) of the total-noise case, whose dBA sets its limit (the
+    # lattice cases start from warm starts; a case without a reference design starts from it)
+    reference = records[cases[1]]["reference"] or records[cases[1]]["initial"]
+    rows = {"reference design": breakdown(settings, design_of(reference, settings))}
     for case, rec in records.items():
         rows[f"{case} optimum"] = breakdown(settings, design_of(rec["final"], settings))
     out = pathlib.Path(args.out) if args.out else RESULTS / cases[1]
@@ -90,9 +93,8 @@ def main():
         "| design | rpm | efficiency | tonal dB / dBA | broadband dB / dBA | total dB / dBA |",
         "|---|---|---|---|---|---|",
     ]
-    first = records[cases[0]]["initial"]
     for name, parts in rows.items():
-        rec = first if name == "initial design" else records[name.split()[0]]["final"]
+        rec = reference if name == "reference design" else records[name.split()[0]]["final"]
         cells = " | ".join(
             f"{parts[k][0]:.2f} / {parts[k][1]:.2f}" for k in ("tonal", "broadband", "total")
         )
