@@ -30,9 +30,9 @@ CASE1 = experiments_dir() / "case1.toml"
 CLI_FILES = ("settings.json", "history.jsonl", "result.json", "design.png", "convergence.png")
 
 
-def _sweep_file(tmp_path, text, name="sweep.toml"):
+def _sweep_file(tmp_path, text, name="sweep.toml", base=CASE1):
     path = tmp_path / name
-    path.write_text(f'[sweep]\nbase = "{CASE1}"\n' + text)
+    path.write_text(f'[sweep]\nbase = "{base}"\n' + text)
     return path
 
 
@@ -118,9 +118,7 @@ MULTIPOINT = REPO / "experiments" / "multipoint" / "hover_cruise.toml"
 
 
 def _multipoint_sweep(tmp_path, text, name="mp.toml"):
-    path = tmp_path / name
-    path.write_text(f'[sweep]\nbase = "{MULTIPOINT}"\n' + text)
-    return path
+    return _sweep_file(tmp_path, text, name, base=MULTIPOINT)
 
 
 @pytest.mark.parametrize("text, key", [

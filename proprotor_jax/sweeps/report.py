@@ -55,14 +55,7 @@ def task_row(task, folder) -> dict:
                efficiency=final["efficiency"], thrust=final["thrust"], torque=final["torque"],
                oaspl=final["oaspl"], rpm=final["rpm"],
                **{f"g[{k}]": v for k, v in r["constraints"].items()},
-               stationarity=kkt["stationarity"], feasibility=kkt["feasibility"],
-               complementarity=kkt.get("complementarity"), iterations=r["iterations"],
-               function_evaluations=r["function_evaluations"],
-               gradient_evaluations=r["gradient_evaluations"], wall_time_s=r["wall_time_s"],
-               total_wall_time_s=r.get("total_wall_time_s"),
-               task_wall_time_s=status.get("wall_time_s"),
-               active=" ".join(r["active_constraints"]),
-               **{f"x{i}": v for i, v in enumerate(r["x"])},
+               **_run_cells(r, kkt, status),
                **{f"chord_cp{i}": v for i, v in enumerate(final["chord_cp"])},
                **{f"twist_cp{i}": v for i, v in enumerate(final["twist_cp"])})
     return row
@@ -81,15 +74,21 @@ def multipoint_cells(r: dict, status: dict) -> dict:
     points = {f"{name}.{k}": p.get(k) for name, p in final["points"].items() for k in POINT_COLUMNS}
     return dict(success=bool(r["success"]), objective=r["objective"], **points,
                 **{f"g[{k}]": v for k, v in final["constraints"].items()},
-                stationarity=r["stationarity"], feasibility=r["feasibility"],
-                complementarity=r.get("complementarity"), iterations=r["iterations"],
+                **_run_cells(r, r, status),
+                **{f"chord_cp{i}": v for i, v in enumerate(final["chord_cp"])},
+                **{f"twist_cp_deg{i}": v for i, v in enumerate(final["twist_cp_deg"])})
+
+
+def _run_cells(r: dict, kkt: dict, status: dict) -> dict:
+    """The cells every finished task has, from its result.json ``r`` (the KKT measures from
+    ``kkt``: ``r["kkt"]`` of a single-point case, ``r`` itself for a multi-point study): KKT
+    measures, counts, wall times, active constraints and the scaled design."""
+    return dict(stationarity=kkt["stationarity"], feasibility=kkt["feasibility"],
+                complementarity=kkt.get("complementarity"), iterations=r["iterations"],
                 function_evaluations=r["function_evaluations"],
                 gradient_evaluations=r["gradient_evaluations"], wall_time_s=r["wall_time_s"],
                 total_wall_time_s=r.get("total_wall_time_s"), task_wall_time_s=status.get("wall_time_s"),
-                active=" ".join(r["active_constraints"]),
-                **{f"x{i}": v for i, v in enumerate(r["x"])},
-                **{f"chord_cp{i}": v for i, v in enumerate(final["chord_cp"])},
-                **{f"twist_cp_deg{i}": v for i, v in enumerate(final["twist_cp_deg"])})
+                active=" ".join(r["active_constraints"]), **{f"x{i}": v for i, v in enumerate(r["x"])})
 
 
 def write_report(spec, tasks, out) -> dict:
